@@ -1,0 +1,381 @@
+"""The linear hub-beam model (2.1) and its physical outputs.
+
+State order (the paper's): ``x = (xi_0, eta_0, xi_1, eta_1, ..., xi_N, eta_N)`` with
+``xi_0 = theta``, ``eta_0 = theta'``, ``xi_j = omega_j q_j``, ``eta_j = q_j'``. The input is the
+hub angular acceleration ``v = theta''``:
+
+    xi_0' = eta_0,  eta_0' = v,  xi_j' = omega_j eta_j,  eta_j' = -omega_j xi_j + b_j v.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _validate as val
+from .beam import Beam, Modes
+from .errors import UncontrollableError
+
+__all__ = ["HubBeam", "check_modal_data"]
+
+
+def check_modal_data(omega: object, b: object) -> tuple[np.ndarray, np.ndarray]:
+    """Validate modal data for a controllable model; return them as float64 arrays.
+
+    Raises
+    ------
+    UncontrollableError
+        For mismatched lengths, non-finite values, non-positive or repeated frequencies,
+        or zero couplings, naming the offending modes (1-based).
+    """
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    c = np.atleast_1d(np.asarray(b, dtype=float))
+    if w.ndim != 1 or c.ndim != 1:
+        raise UncontrollableError("omega and b must be one-dimensional")
+    if w.shape != c.shape:
+        raise UncontrollableError(
+            f"omega and b must have the same length, got {w.shape[0]} and {c.shape[0]}"
+        )
+    if w.shape[0] == 0:
+        raise UncontrollableError("at least one mode is needed")
+    if w.shape[0] > val.MAX_MODES:
+        raise UncontrollableError(f"at most {val.MAX_MODES} modes are supported")
+    for name, arr in (("omega", w), ("b", c)):
+        bad = tuple(int(i) + 1 for i in np.flatnonzero(~np.isfinite(arr)))
+        if bad:
+            raise UncontrollableError(f"{name} is not finite for modes {list(bad)}", bad)
+    bad = tuple(int(i) + 1 for i in np.flatnonzero(w <= 0))
+    if bad:
+        raise UncontrollableError(
+            f"omega must be positive; modes {list(bad)} have omega <= 0 (a zero frequency "
+            "duplicates the rigid mode)",
+            bad,
+        )
+    bad = tuple(int(i) + 1 for i in np.flatnonzero(c == 0))
+    if bad:
+        raise UncontrollableError(
+            f"b_j = 0 for modes {list(bad)}: the input does not reach them", bad
+        )
+    order = np.argsort(w, kind="stable")
+    ws = w[order]
+    same = np.flatnonzero(np.diff(ws) <= 1e-12 * ws[1:])
+    if same.size:
+        pairs = sorted({int(order[i]) + 1 for i in same} | {int(order[i + 1]) + 1 for i in same})
+        raise UncontrollableError(
+            f"repeated frequencies for modes {pairs}: two modes with the same omega cannot "
+            "be steered independently by one input",
+            tuple(pairs),
+        )
+    return w, c
+
+
+@dataclass(frozen=True, eq=False)
+class HubBeam:
+    """The linear model (2.1) with ``N`` beam modes.
+
+    Build it from a :class:`~hubbeam.Beam` (``HubBeam(beam, n_modes)``) or from modal data
+    (``HubBeam.from_modal(omega, b)``).
+
+    Parameters
+    ----------
+    beam : Beam
+        The physical beam.
+    n_modes : int
+        Number of modes ``N`` kept in the model.
+
+    Attributes
+    ----------
+    omega : ndarray
+        ``omega_1..omega_N`` [rad/s].
+    b : ndarray
+        ``b_1..b_N``, the couplings to the hub acceleration.
+    modes : Modes or None
+        Full modal data when built from a beam.
+    """
+
+    beam: Beam | None
+    n_modes: int
+    omega: np.ndarray = field(repr=False)
+    b: np.ndarray = field(repr=False)
+    modes: Modes | None = field(default=None, repr=False)
+    hub_inertia: float | None = None
+    rho: float = 1.0
+
+    def __init__(self, beam: Beam, n_modes: int) -> None:
+        if not isinstance(beam, Beam):
+            raise TypeError(
+                f"beam must be a hubbeam.Beam, got {type(beam).__name__}; "
+                "use HubBeam.from_modal(omega, b) for modal data"
+            )
+        n = val.count("n_modes", n_modes)
+        modes = beam.modes(n)
+        self._set(beam, n, modes.frequencies, modes.coupling, modes, beam.hub_inertia, beam.rho)
+
+    def _set(self, beam, n, omega, b, modes, hub_inertia, rho) -> None:
+        omega, b = check_modal_data(omega, b)
+        omega.setflags(write=False)
+        b.setflags(write=False)
+        for name, value in (
+            ("beam", beam),
+            ("n_modes", n),
+            ("omega", omega),
+            ("b", b),
+            ("modes", modes),
+            ("hub_inertia", hub_inertia),
+            ("rho", rho),
+        ):
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_modal(
+        cls,
+        omega: object,
+        b: object,
+        hub_inertia: float | None = None,
+        rho: float = 1.0,
+    ) -> HubBeam:
+        """A model from modal data (FEM, experiment or any other source).
+
+        Parameters
+        ----------
+        omega : array_like
+            Distinct positive natural frequencies [rad/s].
+        b : array_like
+            Nonzero couplings: ``q_j'' + omega_j^2 q_j = b_j theta''``.
+        hub_inertia : float, optional
+            ``J0`` [kg m^2]. With modal data the inertia of the modes not given is unknown, so
+            the torque is ``tau = J0 v + rho sum_j b_j omega_j xi_j``.
+        rho : float, optional
+            Mass per unit length of the beam the modes are normalized against
+            (``int u_j^2 dx = 1``); 1 if the modes are mass-normalized.
+
+        Raises
+        ------
+        UncontrollableError
+            For repeated or non-positive frequencies, zero couplings, non-finite values.
+        """
+        self = object.__new__(cls)
+        w, c = check_modal_data(omega, b)
+        j0 = None if hub_inertia is None else val.positive_float("hub_inertia", hub_inertia)
+        self._set(None, int(w.shape[0]), w, c, None, j0, val.positive_float("rho", rho))
+        return self
+
+    # -- the linear system ----------------------------------------------------------------
+
+    @property
+    def n_states(self) -> int:
+        """``2 N + 2``."""
+        return 2 * self.n_modes + 2
+
+    @property
+    def A(self) -> np.ndarray:
+        """The system matrix of (2.1), block diagonal."""
+        n = self.n_states
+        a = np.zeros((n, n))
+        a[0, 1] = 1.0
+        idx = 2 + 2 * np.arange(self.n_modes)
+        a[idx, idx + 1] = self.omega
+        a[idx + 1, idx] = -self.omega
+        return a
+
+    @property
+    def B(self) -> np.ndarray:
+        """The input matrix, shape ``(n_states, 1)``: ``(0, 1, 0, b_1, ..., 0, b_N)``."""
+        return self.b_vector[:, None]
+
+    @property
+    def b_vector(self) -> np.ndarray:
+        """The input vector as a 1-D array."""
+        out = np.zeros(self.n_states)
+        out[1] = 1.0
+        out[3::2] = self.b
+        return out
+
+    def to_statespace(self):
+        """The model as a python-control ``StateSpace`` with the full state as output.
+
+        Raises
+        ------
+        ImportError
+            If python-control is not installed (``pip install "hubbeam[control]"``).
+        """
+        try:
+            import control
+        except ImportError as exc:  # pragma: no cover - exercised only without the extra
+            raise ImportError(
+                "HubBeam.to_statespace needs python-control: pip install 'hubbeam[control]'"
+            ) from exc
+        n = self.n_states
+        return control.ss(self.A, self.B, np.eye(n), np.zeros((n, 1)))
+
+    # -- state conversions ----------------------------------------------------------------
+
+    def check_state(self, x: object, name: str = "x") -> np.ndarray:
+        """Validate one state vector (length ``n_states``, finite) and return it."""
+        return val.finite_vector(name, x, self.n_states)
+
+    def state(self, theta: float = 0.0, rate: float = 0.0, q=None, qdot=None) -> np.ndarray:
+        """The normalized state from physical coordinates.
+
+        Parameters
+        ----------
+        theta, rate : float
+            Hub angle [rad] and rate [rad/s].
+        q, qdot : array_like, optional
+            Modal amplitudes ``q_j`` [m^{3/2}, shapes being in m^{-1/2}] and rates;
+            zero if omitted.
+        """
+        n = self.n_modes
+        q = np.zeros(n) if q is None else val.finite_vector("q", q, n)
+        qdot = np.zeros(n) if qdot is None else val.finite_vector("qdot", qdot, n)
+        x = np.empty(self.n_states)
+        x[0] = val.real_float("theta", theta)
+        x[1] = val.real_float("rate", rate)
+        x[2::2] = self.omega * q
+        x[3::2] = qdot
+        return x
+
+    def physical(self, x: object) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(theta, rate, q, qdot)`` from states of shape ``(n_states,)`` or ``(n_states, M)``."""
+        xs = self._states(x)
+        return xs[0], xs[1], xs[2::2] / self._col(self.omega, xs), xs[3::2]
+
+    def _states(self, x: object) -> np.ndarray:
+        xs = np.asarray(x, dtype=float)
+        if xs.ndim not in (1, 2) or xs.shape[0] != self.n_states:
+            raise ValueError(
+                f"states must have shape ({self.n_states},) or ({self.n_states}, M), "
+                f"got {xs.shape}"
+            )
+        return xs
+
+    @staticmethod
+    def _col(a: np.ndarray, xs: np.ndarray) -> np.ndarray:
+        return a if xs.ndim == 1 else a[:, None]
+
+    def _need_beam(self, what: str) -> Modes:
+        if self.modes is None:
+            raise ValueError(
+                f"{what} needs mode shapes: build the model from a Beam, not from modal data"
+            )
+        return self.modes
+
+    def deflection(self, x: object, positions: object) -> np.ndarray:
+        """Beam deflection ``w(s) = sum_j q_j u_j(s)`` at positions ``s`` along the beam [m].
+
+        Returns shape ``positions.shape`` for one state, ``(M,) + positions.shape`` for states
+        of shape ``(n_states, M)``.
+        """
+        _, _, q, _ = self.physical(x)
+        return self._synth(q, positions, "deflection")
+
+    def deflection_rate(self, x: object, positions: object) -> np.ndarray:
+        """``w_t(s) = sum_j q_j' u_j(s)`` [m/s], shaped like :meth:`deflection`."""
+        _, _, _, qd = self.physical(x)
+        return self._synth(qd, positions, "deflection_rate")
+
+    def _synth(self, q: np.ndarray, positions: object, what: str) -> np.ndarray:
+        self._need_beam(what)
+        pos = val.finite_times("positions", positions)
+        u = self.beam.shapes(self.n_modes, pos)  # (N,) + pos.shape
+        return np.tensordot(q.T if q.ndim == 2 else q, u, axes=1)
+
+    def project(self, positions: object, deflection: object, rate: object = None):
+        """Modal amplitudes of a sampled deflection profile (and optionally its rate).
+
+        The samples are interpolated by a cubic spline and projected on each shape with
+        Gauss-Legendre quadrature: ``q_j = int_0^l w u_j dx``.
+
+        Parameters
+        ----------
+        positions : array_like
+            Increasing positions covering ``[0, l]`` (at least 4 samples).
+        deflection : array_like
+            ``w`` at those positions [m].
+        rate : array_like, optional
+            ``w_t`` at those positions [m/s].
+
+        Returns
+        -------
+        (q, qdot) : tuple of ndarray
+        """
+        from scipy.interpolate import CubicSpline
+
+        self._need_beam("project")
+        s = val.finite_vector("positions", positions)
+        if s.size < 4 or np.any(np.diff(s) <= 0):
+            raise ValueError("positions must be at least 4 strictly increasing samples")
+        l = self.beam.length
+        if abs(s[0]) > 1e-9 * l or abs(s[-1] - l) > 1e-9 * l:
+            raise ValueError(f"positions must run from 0 to the beam length {l}")
+        w = val.finite_vector("deflection", deflection, s.size)
+        wd = None if rate is None else val.finite_vector("rate", rate, s.size)
+        nodes, weights = _gauss_panels(l, self.n_modes)
+        u = self.beam.shapes(self.n_modes, nodes)
+        q = u @ (weights * CubicSpline(s, w)(nodes))
+        qd = np.zeros(self.n_modes) if wd is None else u @ (weights * CubicSpline(s, wd)(nodes))
+        return q, qd
+
+    def tip_deflection(self, x: object) -> np.ndarray:
+        """``w(l) = sum_j q_j u_j(l)`` [m]."""
+        modes = self._need_beam("tip_deflection")
+        _, _, q, _ = self.physical(x)
+        return modes.tip @ q
+
+    def root_moment(self, x: object) -> np.ndarray:
+        """Root bending moment ``EI w_xx(0) = EI sum_j q_j u_j''(0)`` [N m]."""
+        modes = self._need_beam("root_moment")
+        _, _, q, _ = self.physical(x)
+        return self.beam.EI * (modes.root_curvature @ q)
+
+    def elastic_energy(self, x: object) -> np.ndarray:
+        """Vibration energy ``sum_j (rho/2)(omega_j^2 q_j^2 + q_j'^2)`` [J]."""
+        xs = self._states(x)
+        return 0.5 * self.rho * (np.sum(xs[2::2] ** 2, axis=0) + np.sum(xs[3::2] ** 2, axis=0))
+
+    @property
+    def rigid_inertia(self) -> float | None:
+        """``J - rho sum_j b_j^2``: the inertia the input sees directly [kg m^2].
+
+        From a beam this is ``J0 + rho (int (x+d)^2 dx - sum_{j<=N} b_j^2)``, which tends to
+        ``J0`` as ``N`` grows (Parseval). From modal data it is ``J0``.
+        """
+        if self.hub_inertia is None:
+            return None
+        if self.beam is None:
+            return self.hub_inertia
+        return self.beam.total_inertia - self.rho * float(np.sum(self.b**2))
+
+    def torque(self, v: object, x: object) -> np.ndarray:
+        """Hub torque realizing the input ``v`` in state ``x`` [N m].
+
+        ``tau = (J - rho sum b_j^2) v + rho sum_j b_j omega_j xi_j``, from the hub equation
+        ``J theta'' + rho int (x + d) w_tt dx = tau``.
+
+        Raises
+        ------
+        ValueError
+            If the model has no hub inertia.
+        """
+        jr = self.rigid_inertia
+        if jr is None:
+            raise ValueError(
+                "torque needs the hub inertia J0: give Beam(..., hub_inertia=J0) or "
+                "HubBeam.from_modal(..., hub_inertia=J0)"
+            )
+        xs = self._states(x)
+        vv = np.asarray(v, dtype=float)
+        coupling = self.rho * (self.b * self.omega) @ xs[2::2]
+        return jr * vv + coupling
+
+
+def _gauss_panels(length: float, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Composite Gauss-Legendre rule on ``[0, length]`` resolving modes up to ``n_modes``."""
+    panels = max(8, 2 * n_modes)
+    g, w = np.polynomial.legendre.leggauss(16)
+    edges = np.linspace(0.0, length, panels + 1)
+    h = np.diff(edges)
+    nodes = (edges[:-1, None] + 0.5 * h[:, None] * (g + 1.0)).ravel()
+    weights = (0.5 * h[:, None] * w).ravel()
+    return nodes, weights
