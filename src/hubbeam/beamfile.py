@@ -1,0 +1,231 @@
+"""Beam files: a :class:`~hubbeam.Beam` described in TOML.
+
+A beam file is a flat TOML table in one of two forms (SI units throughout).
+
+Direct form, the bending stiffness and the mass per unit length::
+
+    name = "my-arm"        # optional, default: the file name without .toml
+    length = 1.0           # [m], > 0
+    EI = 18.4              # bending stiffness [N m^2], > 0
+    rho = 0.54             # mass per unit length [kg/m], > 0
+    offset = 0.04          # clamp distance from the axis [m], >= 0, optional (default 0)
+    hub_inertia = 0.1      # hub inertia J0 [kg m^2], > 0
+
+Material form, a rectangular strip bending across its thickness
+(``EI = E width thickness^3 / 12``, ``rho = density width thickness``)::
+
+    name = "lab-arm"
+    length = 1.0           # [m]
+    E = 69e9               # Young's modulus [Pa]
+    density = 2700.0       # [kg/m^3]
+    width = 0.05           # [m]
+    thickness = 0.004      # [m]
+    offset = 0.04          # [m], optional
+    hub_inertia = 0.1      # [kg m^2]
+
+The two forms cannot be mixed. Unknown keys, missing keys, values of the wrong type and
+values out of range are errors (:class:`BeamFileError`) whose message names the file and
+the key. The shipped example is ``hubbeam/data/lab_arm.toml`` (:func:`example_path`).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+
+from .beam import Beam
+
+__all__ = [
+    "DIRECT_KEYS",
+    "MATERIAL_KEYS",
+    "BeamFileError",
+    "beam_from_mapping",
+    "beam_to_toml",
+    "example_path",
+    "load_beam",
+]
+
+#: Required keys of the direct form (``offset`` and ``name`` are optional in both forms).
+DIRECT_KEYS = ("length", "EI", "rho", "hub_inertia")
+#: Required keys of the material form.
+MATERIAL_KEYS = ("length", "E", "density", "width", "thickness", "hub_inertia")
+_OPTIONAL = ("name", "offset")
+_KNOWN = tuple(dict.fromkeys(DIRECT_KEYS + MATERIAL_KEYS + _OPTIONAL))
+_POSITIVE = ("length", "EI", "rho", "hub_inertia", "E", "density", "width", "thickness")
+_UNITS = {
+    "length": "m",
+    "EI": "N m^2",
+    "rho": "kg/m",
+    "hub_inertia": "kg m^2",
+    "E": "Pa",
+    "density": "kg/m^3",
+    "width": "m",
+    "thickness": "m",
+    "offset": "m",
+}
+
+
+class BeamFileError(ValueError):
+    """A beam file that cannot be read or does not describe a valid beam.
+
+    The message starts with the file name and names the offending key.
+    """
+
+
+def example_path(name: str = "lab_arm") -> Path:
+    """Path of a beam file shipped with hubbeam (``hubbeam/data/<name>.toml``)."""
+    return Path(str(resources.files("hubbeam") / "data" / f"{name}.toml"))
+
+
+def load_beam(path: str | Path) -> Beam:
+    """Read a beam file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file in the direct or the material form (see the module docstring).
+
+    Returns
+    -------
+    Beam
+
+    Raises
+    ------
+    BeamFileError
+        If the file is missing, is not valid TOML, or does not describe a valid beam; the
+        message names the file and the key.
+    """
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise BeamFileError(f"{p}: beam file not found") from None
+    except OSError as exc:
+        raise BeamFileError(f"{p}: cannot read beam file: {exc.strerror or exc}") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise BeamFileError(f"{p}: not a text file (expected TOML in UTF-8)") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise BeamFileError(f"{p}: invalid TOML: {exc}") from None
+    return beam_from_mapping(data, source=str(p), default_name=p.stem)
+
+
+def beam_from_mapping(
+    data: Mapping[str, object], *, source: str = "<beam>", default_name: str = "beam"
+) -> Beam:
+    """Build a :class:`Beam` from the parsed table of a beam file.
+
+    Parameters
+    ----------
+    data : mapping
+        Keys and values as in the module docstring.
+    source : str
+        Where the data came from, used in error messages.
+    default_name : str
+        The beam's name when ``data`` has no ``name``.
+
+    Raises
+    ------
+    BeamFileError
+        Naming ``source`` and the offending key.
+    """
+    _check_keys(data, source)
+    form = _form(data, source)
+    required = DIRECT_KEYS if form == "direct" else MATERIAL_KEYS
+    missing = [k for k in required if k not in data]
+    if missing:
+        what = ", ".join(f"'{k}' [{_UNITS[k]}]" for k in missing)
+        raise BeamFileError(
+            f"{source}: missing key{'s' if len(missing) > 1 else ''} {what} "
+            f"({form} form needs {', '.join(required)})"
+        )
+    values = {k: _number(data, k, source) for k in required}
+    values["offset"] = _number(data, "offset", source) if "offset" in data else 0.0
+    name = _name(data, source, default_name)
+    try:
+        if form == "direct":
+            return Beam(name=name, **values)
+        return Beam.from_material(name=name, **values)
+    except ValueError as exc:  # pragma: no cover - the checks above cover Beam's own
+        raise BeamFileError(f"{source}: {exc}") from None
+
+
+def _check_keys(data: Mapping[str, object], source: str) -> None:
+    for key in data:
+        if key not in _KNOWN:
+            close = difflib.get_close_matches(str(key), _KNOWN, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise BeamFileError(
+                f"{source}: unknown key '{key}'{hint}; known keys: {', '.join(_KNOWN)}"
+            )
+
+
+def _form(data: Mapping[str, object], source: str) -> str:
+    direct = [k for k in ("EI", "rho") if k in data]
+    material = [k for k in ("E", "density", "width", "thickness") if k in data]
+    if direct and material:
+        raise BeamFileError(
+            f"{source}: keys {', '.join(direct)} (direct form) and {', '.join(material)} "
+            "(material form) cannot be mixed; give EI and rho, or E, density, width and "
+            "thickness"
+        )
+    return "material" if material else "direct"
+
+
+def _number(data: Mapping[str, object], key: str, source: str) -> float:
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise BeamFileError(f"{source}: '{key}' must be a number [{_UNITS[key]}], got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise BeamFileError(f"{source}: '{key}' must be finite, got {value!r}")
+    if key in _POSITIVE and x <= 0.0:
+        raise BeamFileError(f"{source}: '{key}' must be positive [{_UNITS[key]}], got {value!r}")
+    if x < 0.0:
+        raise BeamFileError(
+            f"{source}: '{key}' must be non-negative [{_UNITS[key]}], got {value!r}"
+        )
+    return x
+
+
+def _name(data: Mapping[str, object], source: str, default: str) -> str:
+    name = data.get("name", default)
+    if not isinstance(name, str) or not name.strip():
+        raise BeamFileError(f"{source}: 'name' must be a non-empty string, got {name!r}")
+    if any(c in name for c in "/\\\0") or name.strip() in (".", ".."):
+        raise BeamFileError(
+            f"{source}: 'name' is used as a directory name and cannot contain '/' or '\\', "
+            f"got {name!r}"
+        )
+    return name.strip()
+
+
+def beam_to_toml(beam: Beam) -> str:
+    """The direct-form beam file of ``beam`` (floats written exactly, by ``repr``).
+
+    Raises
+    ------
+    ValueError
+        If the beam has no hub inertia (beam files require it).
+    """
+    if beam.hub_inertia is None:
+        raise ValueError("beam files need hub_inertia; this beam has none")
+    lines = [
+        f"name = {_toml_string(beam.name)}",
+        f"length = {beam.length!r}  # [m]",
+        f"EI = {beam.EI!r}  # [N m^2]",
+        f"rho = {beam.rho!r}  # [kg/m]",
+        f"offset = {beam.offset!r}  # [m]",
+        f"hub_inertia = {beam.hub_inertia!r}  # [kg m^2]",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_string(s: str) -> str:
+    escaped = s.replace("\\", "\\\\").replace('"', '\\"')
+    return f'"{escaped}"'

@@ -1,0 +1,655 @@
+"""Files written and read by the ``hubbeam`` command line.
+
+- ``maneuver.json``: a planned maneuver, schema ``hubbeam.maneuver`` version 1
+  (:func:`maneuver_document`, :func:`write_json`, :func:`read_maneuver`); the schema is
+  documented in ``docs/cli.md``.
+- ``trajectory.csv``: the maneuver sampled in time (:func:`sample_maneuver`,
+  :func:`write_trajectory`, :func:`read_trajectory`).
+- state files for ``hubbeam steer`` (:func:`read_state`).
+- atomic writes: every file goes to a temporary file in the same directory and is then
+  renamed over its target (:func:`atomic_path`); an output directory is built next to its
+  final place and renamed into it (:func:`output_directory`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import secrets
+import shutil
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .beam import Beam
+from .model import HubBeam
+
+__all__ = [
+    "SCHEMA",
+    "SCHEMA_VERSION",
+    "InputFileError",
+    "ManeuverRecord",
+    "OutputExistsError",
+    "Samples",
+    "atomic_path",
+    "atomic_write_text",
+    "maneuver_document",
+    "output_directory",
+    "read_maneuver",
+    "read_state",
+    "read_trajectory",
+    "sample_count",
+    "sample_maneuver",
+    "write_json",
+    "write_trajectory",
+]
+
+#: The ``schema`` field of ``maneuver.json``.
+SCHEMA = "hubbeam.maneuver"
+#: The ``schema_version`` this module writes and reads.
+SCHEMA_VERSION = 1
+
+#: Units of every quantity in ``maneuver.json`` and ``trajectory.csv``.
+UNITS = {
+    "t": "s",
+    "v": "rad/s^2",
+    "torque": "N m",
+    "theta": "rad",
+    "theta_dot": "rad/s",
+    "tip_deflection": "m",
+    "root_moment": "N m",
+    "q": "m^(3/2)",
+    "qdot": "m^(3/2)/s",
+    "omega": "rad/s",
+    "frequency_hz": "Hz",
+    "coupling": "m^(3/2)",
+    "control_energy": "rad^2/s^3",
+    "plan_time": "s",
+}
+
+
+class OutputExistsError(FileExistsError):
+    """The output directory exists and ``force`` was not given."""
+
+
+class InputFileError(ValueError):
+    """An input file (state or maneuver) that cannot be read; the message names the file."""
+
+
+# -- atomic writes ------------------------------------------------------------------------
+
+
+@contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """A temporary path next to ``path``; renamed onto ``path`` if the block succeeds.
+
+    The temporary name keeps the suffix of ``path`` (so that writers which infer the format
+    from it, like matplotlib's ``savefig``, still work). On an exception the temporary file
+    is removed and ``path`` is left untouched.
+    """
+    target = Path(path)
+    tmp = target.with_name(f".{target.stem}.tmp-{secrets.token_hex(4)}{target.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+@contextmanager
+def output_directory(path: str | Path, *, force: bool = False) -> Iterator[Path]:
+    """Build an output directory in a temporary directory next to it, then rename it.
+
+    Parameters
+    ----------
+    path : str or Path
+        The final directory. Its parent is created if needed.
+    force : bool
+        Replace ``path`` if it exists. Without it an existing ``path`` is an error and is
+        never touched.
+
+    Yields
+    ------
+    Path
+        The temporary directory to write into. When the block ends without an exception it
+        becomes ``path``; otherwise it is removed.
+
+    Raises
+    ------
+    OutputExistsError
+        If ``path`` exists and ``force`` is false, or ``path`` is not a directory.
+    """
+    target = Path(path)
+    _check_target(target, force)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
+    tmp.mkdir()
+    try:
+        yield tmp
+        _check_target(target, force)
+        if target.exists():
+            old = target.with_name(f".{target.name}.old-{secrets.token_hex(4)}")
+            os.replace(target, old)
+            os.replace(tmp, target)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, target)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _check_target(target: Path, force: bool) -> None:
+    if target.exists() and not target.is_dir():
+        raise OutputExistsError(f"{target} exists and is not a directory")
+    if target.exists() and not force:
+        raise OutputExistsError(
+            f"output directory {target} exists; use --force to replace it or --out DIR to "
+            "write elsewhere"
+        )
+
+
+# -- sampling a maneuver ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Samples:
+    """A maneuver sampled at times ``t``: the columns of ``trajectory.csv``.
+
+    Attributes
+    ----------
+    t : ndarray, shape (M,)
+        Times [s].
+    v, torque, theta, theta_dot, tip_deflection, root_moment : ndarray, shape (M,)
+        Hub acceleration [rad/s^2], hub torque [N m], hub angle [rad] and rate [rad/s], tip
+        deflection [m] and root bending moment [N m].
+    q, qdot : ndarray, shape (N, M)
+        Modal coordinates ``q_j`` and their rates.
+    """
+
+    t: np.ndarray
+    v: np.ndarray
+    torque: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    tip_deflection: np.ndarray
+    root_moment: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+
+    @property
+    def columns(self) -> list[str]:
+        """CSV column names."""
+        n = self.q.shape[0]
+        return [
+            "t",
+            "v",
+            "torque",
+            "theta",
+            "theta_dot",
+            "tip_deflection",
+            "root_moment",
+            *(f"q_{j}" for j in range(1, n + 1)),
+            *(f"qdot_{j}" for j in range(1, n + 1)),
+        ]
+
+    def table(self) -> np.ndarray:
+        """All columns as an array of shape ``(M, 7 + 2N)``."""
+        scalars = (self.t, self.v, self.torque, self.theta, self.theta_dot)
+        rest = (self.tip_deflection, self.root_moment)
+        return np.column_stack([*scalars, *rest, self.q.T, self.qdot.T])
+
+
+def sample_count(duration: float, highest_frequency_hz: float, per_period: int = 40) -> int:
+    """Number of samples resolving the highest mode with ``per_period`` points per period.
+
+    At least 1001 and at most 200001 (then the highest mode is under-resolved in the file,
+    not in the plan).
+    """
+    n = math.ceil(per_period * duration * highest_frequency_hz) + 1
+    return int(min(max(n, 1001), 200_001))
+
+
+def sample_maneuver(maneuver: Any, n: int | None = None) -> Samples:
+    """Sample a maneuver uniformly on ``[t0, t1]``.
+
+    Parameters
+    ----------
+    maneuver : hubbeam.steer.Maneuver
+        A planned maneuver on a model built from a :class:`Beam` with a hub inertia.
+    n : int, optional
+        Number of samples; default :func:`sample_count` (40 per period of the highest mode).
+
+    Returns
+    -------
+    Samples
+        The planned trajectory: ``v`` from ``maneuver.control``, the state from
+        ``maneuver.state``, torque, tip deflection and root moment from the maneuver.
+    """
+    model = maneuver.model
+    if n is None:
+        n = sample_count(maneuver.t1 - maneuver.t0, float(np.max(model.omega)) / (2 * math.pi))
+    t = np.linspace(maneuver.t0, maneuver.t1, n)
+    x = np.asarray(maneuver.state(t))
+    theta, rate, q, qdot = model.physical(x)
+    return Samples(
+        t=t,
+        v=np.asarray(maneuver.control(t), dtype=float),
+        torque=np.asarray(maneuver.torque(t), dtype=float),
+        theta=theta,
+        theta_dot=rate,
+        tip_deflection=np.asarray(maneuver.tip_deflection(t), dtype=float),
+        root_moment=np.asarray(maneuver.root_moment(t), dtype=float),
+        q=np.atleast_2d(q),
+        qdot=np.atleast_2d(qdot),
+    )
+
+
+def write_trajectory(path: str | Path, samples: Samples) -> None:
+    """Write ``trajectory.csv``: a header line, then one row per time, full float precision."""
+    with atomic_path(path) as tmp:
+        np.savetxt(
+            tmp,
+            samples.table(),
+            delimiter=",",
+            header=",".join(samples.columns),
+            comments="",
+            fmt="%.17g",
+        )
+
+
+def read_trajectory(path: str | Path) -> Samples:
+    """Read a ``trajectory.csv`` written by :func:`write_trajectory`.
+
+    Raises
+    ------
+    InputFileError
+        If the file is missing or its columns are not those of a trajectory.
+    """
+    p = Path(path)
+    try:
+        with p.open(encoding="utf-8") as fh:
+            header = fh.readline().strip().split(",")
+            data = np.loadtxt(fh, delimiter=",", ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise InputFileError(f"{p}: cannot read trajectory: {exc}") from None
+    n = (len(header) - 7) // 2
+    expected = Samples(*(np.zeros(1),) * 7, np.zeros((n, 1)), np.zeros((n, 1))).columns
+    if header != expected or data.shape[1] != len(header):
+        raise InputFileError(f"{p}: not a hubbeam trajectory (columns {header[:8]}...)")
+    c = data.T
+    return Samples(*c[:7], q=c[7 : 7 + n], qdot=c[7 + n :])
+
+
+# -- maneuver.json ------------------------------------------------------------------------
+
+
+def _floats(a: object) -> list[float]:
+    return [float(x) for x in np.ravel(np.asarray(a, dtype=float))]
+
+
+def _physical_state(model: HubBeam, x: np.ndarray) -> dict[str, Any]:
+    theta, rate, q, qdot = model.physical(np.asarray(x, dtype=float))
+    return {
+        "theta": float(theta),
+        "theta_deg": math.degrees(float(theta)),
+        "rate": float(rate),
+        "q": _floats(q),
+        "qdot": _floats(qdot),
+    }
+
+
+def _beam_document(beam: Beam) -> dict[str, Any]:
+    return {
+        "name": beam.name,
+        "length": beam.length,
+        "EI": beam.EI,
+        "rho": beam.rho,
+        "offset": beam.offset,
+        "hub_inertia": beam.hub_inertia,
+        "mass": beam.mass,
+        "total_inertia": beam.total_inertia,
+        "wave_speed": beam.wave_speed,
+    }
+
+
+def _modal_document(model: HubBeam) -> dict[str, Any]:
+    m = model.modes
+    return {
+        "n_modes": model.n_modes,
+        "roots": _floats(m.roots),
+        "omega": _floats(m.frequencies),
+        "frequency_hz": _floats(m.frequencies_hz),
+        "coupling": _floats(m.coupling),
+        "tip": _floats(m.tip),
+        "root_curvature": _floats(m.root_curvature),
+        "rigid_inertia": model.rigid_inertia,
+    }
+
+
+def results_document(maneuver: Any, samples: Samples) -> dict[str, Any]:
+    """The ``results`` block: peaks (over the samples of ``trajectory.csv``) and energies."""
+    return {
+        "peak_control": float(maneuver.peak_control),
+        "control_energy": float(maneuver.control_energy),
+        "peak_torque": float(np.max(np.abs(samples.torque))),
+        "peak_root_moment": float(np.max(np.abs(samples.root_moment))),
+        "peak_tip_deflection": float(np.max(np.abs(samples.tip_deflection))),
+        "peak_rate": float(np.max(np.abs(samples.theta_dot))),
+        "samples": int(samples.t.shape[0]),
+        "plan_time": float(maneuver.plan_time),
+    }
+
+
+def verification_document(maneuver: Any) -> dict[str, Any]:
+    """The ``verification`` block, from ``maneuver.verification``."""
+    ver = maneuver.verification
+    return {
+        "terminal_error": float(ver.terminal_error),
+        "absolute_error": float(ver.absolute_error),
+        "precision": str(ver.precision),
+        "rtol": float(ver.rtol),
+        "method": "independent simulation of (2.1) under the planned control (hubbeam.simulate)",
+    }
+
+
+def maneuver_document(
+    maneuver: Any,
+    samples: Samples,
+    *,
+    command: str,
+    inputs: Mapping[str, Any],
+    files: Mapping[str, Any],
+    version: str = "",
+) -> dict[str, Any]:
+    """The content of ``maneuver.json`` (schema ``hubbeam.maneuver`` version 1).
+
+    Parameters
+    ----------
+    maneuver : hubbeam.steer.Maneuver
+        The planned and verified maneuver; its model must come from a :class:`Beam`.
+    samples : Samples
+        The maneuver sampled as in ``trajectory.csv``; peaks are taken over them.
+    command : str
+        ``"slew"`` or ``"steer"``.
+    inputs : mapping
+        The command's inputs as given (angles in the units the user gave them, files).
+    files : mapping
+        Names of the files written next to ``maneuver.json``.
+    version : str
+        The hubbeam version.
+    """
+    model = maneuver.model
+    return {
+        "schema": SCHEMA,
+        "schema_version": SCHEMA_VERSION,
+        "hubbeam_version": version,
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "command": command,
+        "inputs": dict(inputs),
+        "beam": _beam_document(model.beam),
+        "modal": _modal_document(model),
+        "maneuver": {
+            "t0": float(maneuver.t0),
+            "t1": float(maneuver.t1),
+            "duration": float(maneuver.t1 - maneuver.t0),
+            "trajectory": None if maneuver.trajectory is None else str(maneuver.trajectory),
+            "x0": _floats(maneuver.x0),
+            "x1": _floats(maneuver.x1),
+            "start": _physical_state(model, maneuver.x0),
+            "end": _physical_state(model, maneuver.x1),
+        },
+        "results": results_document(maneuver, samples),
+        "verification": verification_document(maneuver),
+        "files": dict(files),
+        "units": dict(UNITS),
+    }
+
+
+def write_json(path: str | Path, document: Mapping[str, Any]) -> None:
+    """Write ``document`` as indented JSON (strict: no NaN or infinity), atomically."""
+    text = json.dumps(document, indent=2, allow_nan=False) + "\n"
+    atomic_write_text(path, text)
+
+
+@dataclass(frozen=True)
+class ManeuverRecord:
+    """A ``maneuver.json`` read back by :func:`read_maneuver`.
+
+    Attributes
+    ----------
+    document : dict
+        The whole JSON document.
+    beam : Beam
+        The beam, rebuilt from the ``beam`` block.
+    model : HubBeam
+        ``HubBeam(beam, n_modes)``.
+    x0, x1 : ndarray
+        Start and target states (normalized, as in :class:`HubBeam`).
+    t0, t1 : float
+        Start and end times [s].
+    trajectory : str or None
+        Name of the flat-output family used.
+    """
+
+    document: dict[str, Any]
+    beam: Beam
+    model: HubBeam
+    x0: np.ndarray
+    x1: np.ndarray
+    t0: float
+    t1: float
+    trajectory: str | None
+
+    @property
+    def results(self) -> dict[str, Any]:
+        """The ``results`` block."""
+        return self.document["results"]
+
+    @property
+    def verification(self) -> dict[str, Any]:
+        """The ``verification`` block."""
+        return self.document["verification"]
+
+    def replan(self, **kw: Any) -> Any:
+        """Plan the maneuver again with :func:`hubbeam.steer.steer` (same data and rtol).
+
+        Keyword arguments override those of the original plan (``rtol``, ``precision``,
+        ``trajectory``).
+        """
+        from .steer import steer
+
+        args: dict[str, Any] = {"rtol": float(self.verification["rtol"])}
+        if self.trajectory is not None:
+            args["trajectory"] = self.trajectory
+        args.update(kw)
+        return steer(self.model, self.x0, self.x1, self.t0, self.t1, **args)
+
+
+def read_maneuver(path: str | Path) -> ManeuverRecord:
+    """Read a ``maneuver.json`` and rebuild its beam and model.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file written by ``hubbeam slew`` or ``hubbeam steer`` (or the directory holding
+        it).
+
+    Returns
+    -------
+    ManeuverRecord
+        The document with the beam, the model and the boundary data rebuilt;
+        :meth:`ManeuverRecord.replan` plans the maneuver again.
+
+    Raises
+    ------
+    InputFileError
+        If the file is missing, not JSON, of another schema or version, or incomplete.
+    """
+    p = Path(path)
+    if p.is_dir():
+        p = p / "maneuver.json"
+    doc = _load_json(p)
+    if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
+        raise InputFileError(f"{p}: not a hubbeam maneuver file (schema is not '{SCHEMA}')")
+    if doc.get("schema_version") != SCHEMA_VERSION:
+        raise InputFileError(
+            f"{p}: schema_version {doc.get('schema_version')!r} is not supported "
+            f"(this hubbeam reads version {SCHEMA_VERSION})"
+        )
+    try:
+        b = doc["beam"]
+        beam = Beam(
+            length=b["length"],
+            EI=b["EI"],
+            rho=b["rho"],
+            offset=b["offset"],
+            hub_inertia=b["hub_inertia"],
+            name=b["name"],
+        )
+        model = HubBeam(beam, int(doc["modal"]["n_modes"]))
+        m = doc["maneuver"]
+        x0 = model.check_state(m["x0"], "x0")
+        x1 = model.check_state(m["x1"], "x1")
+        record = ManeuverRecord(
+            document=doc,
+            beam=beam,
+            model=model,
+            x0=x0,
+            x1=x1,
+            t0=float(m["t0"]),
+            t1=float(m["t1"]),
+            trajectory=m.get("trajectory"),
+        )
+        record.verification["rtol"]
+    except KeyError as exc:
+        raise InputFileError(f"{p}: missing field {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise InputFileError(f"{p}: invalid content: {exc}") from None
+    return record
+
+
+def _load_json(p: Path) -> Any:
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputFileError(f"{p}: file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputFileError(f"{p}: cannot read: {exc}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputFileError(f"{p}: invalid JSON: {exc}") from None
+
+
+# -- state files for `hubbeam steer` ------------------------------------------------------
+
+_STATE_KEYS = ("angle", "angle_deg", "rate", "rate_deg", "q", "qdot", "profile", "description")
+_PROFILE_KEYS = ("positions", "deflection", "rate")
+
+
+def read_state(path: str | Path, model: HubBeam) -> np.ndarray:
+    """Read a state file (JSON of physical quantities) as a normalized state of ``model``.
+
+    The file is one JSON object with these keys, all optional (zero if absent):
+
+    - ``angle`` [rad] or ``angle_deg`` [deg]: the hub angle (not both);
+    - ``rate`` [rad/s] or ``rate_deg`` [deg/s]: the hub rate (not both);
+    - the beam, either as modal amplitudes ``q`` and rates ``qdot`` (lists of at most
+      ``N`` numbers; missing trailing modes are zero), or as ``profile``: an object with
+      ``positions`` [m] (increasing, from 0 to the beam length), ``deflection`` [m] and
+      optionally ``rate`` [m/s] (the deflection rate), projected on the modes with
+      :meth:`HubBeam.project`;
+    - ``description``: free text, ignored.
+
+    Raises
+    ------
+    InputFileError
+        Naming the file and the key, for unknown keys, wrong types, or conflicts.
+    """
+    p = Path(path)
+    doc = _load_json(p)
+    if not isinstance(doc, dict):
+        raise InputFileError(f"{p}: a state file must hold a JSON object")
+    for key in doc:
+        if key not in _STATE_KEYS:
+            raise InputFileError(f"{p}: unknown key '{key}'; known keys: {', '.join(_STATE_KEYS)}")
+    theta = _angle(doc, p, "angle", "angle_deg")
+    rate = _angle(doc, p, "rate", "rate_deg")
+    n = model.n_modes
+    if "profile" in doc:
+        if "q" in doc or "qdot" in doc:
+            raise InputFileError(f"{p}: give either 'profile' or 'q'/'qdot', not both")
+        q, qdot = _profile(doc["profile"], p, model)
+    else:
+        q = _modal(doc, "q", p, n)
+        qdot = _modal(doc, "qdot", p, n)
+    return model.state(theta, rate, q, qdot)
+
+
+def _scalar(value: object, p: Path, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise InputFileError(f"{p}: '{key}' must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _angle(doc: Mapping[str, Any], p: Path, rad_key: str, deg_key: str) -> float:
+    if rad_key in doc and deg_key in doc:
+        raise InputFileError(f"{p}: give '{rad_key}' or '{deg_key}', not both")
+    if deg_key in doc:
+        return math.radians(_scalar(doc[deg_key], p, deg_key))
+    return _scalar(doc.get(rad_key, 0.0), p, rad_key)
+
+
+def _numbers(value: object, p: Path, key: str) -> np.ndarray:
+    if not isinstance(value, list) or not all(
+        not isinstance(x, bool) and isinstance(x, int | float) and math.isfinite(x) for x in value
+    ):
+        raise InputFileError(f"{p}: '{key}' must be a list of finite numbers")
+    return np.asarray(value, dtype=float)
+
+
+def _modal(doc: Mapping[str, Any], key: str, p: Path, n: int) -> np.ndarray:
+    out = np.zeros(n)
+    if key in doc:
+        a = _numbers(doc[key], p, key)
+        if a.size > n:
+            raise InputFileError(
+                f"{p}: '{key}' has {a.size} modal values but the model has {n} modes "
+                "(raise --modes)"
+            )
+        out[: a.size] = a
+    return out
+
+
+def _profile(prof: object, p: Path, model: HubBeam) -> tuple[np.ndarray, np.ndarray]:
+    if not isinstance(prof, dict):
+        raise InputFileError(f"{p}: 'profile' must be an object with positions, deflection")
+    for key in prof:
+        if key not in _PROFILE_KEYS:
+            raise InputFileError(
+                f"{p}: unknown key 'profile.{key}'; known: {', '.join(_PROFILE_KEYS)}"
+            )
+    for key in ("positions", "deflection"):
+        if key not in prof:
+            raise InputFileError(f"{p}: missing key 'profile.{key}'")
+    s = _numbers(prof["positions"], p, "profile.positions")
+    w = _numbers(prof["deflection"], p, "profile.deflection")
+    wd = _numbers(prof["rate"], p, "profile.rate") if "rate" in prof else None
+    try:
+        return model.project(s, w, wd)
+    except ValueError as exc:
+        raise InputFileError(f"{p}: profile: {exc}") from None
