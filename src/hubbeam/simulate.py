@@ -1,0 +1,519 @@
+"""Independent simulation of the hub-beam model (2.1) under a given control.
+
+This module is the project's *verifier*: every control the library plans is checked by
+integrating (2.1) here. It therefore shares no code with the flat-output or steering
+formulas; it uses only the modal data ``omega_j, b_j`` of a :class:`~hubbeam.model.HubBeam`.
+
+Method
+------
+Each block of (2.1) is integrated exactly by variation of constants. For the rigid mode
+
+    theta(t) = theta(t0) + eta_0(t0) (t - t0) + int_{t0}^{t} (t - s) v(s) ds,
+    eta_0(t) = eta_0(t0) + int_{t0}^{t} v(s) ds,
+
+and for mode ``j``, with ``z_j = xi_j + i eta_j`` (so that ``z_j' = -i omega_j z_j + i b_j v``),
+
+    z_j(t) = exp(-i omega_j (t - t0)) z_j(t0) + i b_j int_{t0}^{t} exp(-i omega_j (t - s)) v(s) ds.
+
+The free part is exact whatever ``omega_j (t - t0)`` is. The integrals are computed with
+composite Gauss-Legendre rules on uniform panels whose width keeps the phase swept by the
+fastest mode within one panel at most ``nodes_per_panel / 2`` radians (about 12 nodes per
+period of the fastest mode for 16 nodes), with at least ``MIN_PANELS`` panels over the
+whole span so that smooth controls of high polynomial degree (a degree-800 Bernstein
+polynomial with random coefficients is resolved to rounding) are also integrated to
+rounding.
+
+On a panel ``[b - h, b]`` ending ``m`` panels before the end ``tau`` of its interval,
+``exp(-i omega (tau - s)) = exp(-i omega h m) * exp(-i omega h (1 - g) / 2)`` for the node
+``s = b - h (1 - g) / 2``. Both phases are formed directly (never by powers of a
+one-step factor), the large one ``omega h m`` in double-double arithmetic, so each phase
+factor is accurate to a few units in the last place even when ``omega (t1 - t0)`` is
+``1e6`` rad (plain float64 ``omega * (t1 - s)`` would carry an error of
+``1e-16 * omega (t1 - t0)``). The second factor does not depend on the panel, so the
+per-node work is a real matrix product and only one complex exponential per mode and panel
+is evaluated.
+
+Error estimate: the same panels are integrated again with a coarser Gauss-Legendre rule
+(``3/4`` of the nodes); :attr:`Simulation.error_estimate` is the 2-norm of the difference of
+the two terminal states. It bounds the error of the coarse rule, hence (the fine rule
+converging faster) is a pessimistic estimate for the returned fine result.
+
+Controls with kinks or jumps are integrated to rounding only if their break points are
+panel edges: pass them as ``breakpoints`` (or as output ``times``). An unaligned jump shows
+up in ``error_estimate``.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from . import _validate as val
+from .model import HubBeam
+
+__all__ = [
+    "MIN_PANELS",
+    "Simulation",
+    "free_response",
+    "simulate",
+    "terminal_error",
+]
+
+#: Minimum number of panels over ``[t0, t1]`` when ``panels`` is not given.
+MIN_PANELS = 192
+
+#: Largest phase ``omega_max * h`` swept on one panel, per Gauss node of the fine rule.
+PHASE_PER_NODE = 0.5
+
+#: Elements (modes x panels) processed at once; bounds memory to ~ 10 x 8 B x this.
+_CHUNK_ELEMENTS = 1 << 20
+
+#: Largest number of panels accepted (a guard against absurd spans or frequencies).
+MAX_PANELS = 200_000_000
+
+Control = Callable[[np.ndarray], object]
+
+
+# -- result ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Simulation:
+    """The exact state of (2.1) along a simulated trajectory.
+
+    Attributes
+    ----------
+    t : ndarray, shape (M,)
+        Output times.
+    x : ndarray, shape (n_states, M)
+        State at each output time (read-only).
+    x_final : ndarray, shape (n_states,)
+        State at ``t1`` (read-only), whether or not ``t1`` is an output time.
+    error_estimate : float
+        Absolute 2-norm estimate of the integration error in ``x_final``: the difference from
+        the same panels integrated with a coarser Gauss-Legendre rule.
+    panels : int
+        Number of Gauss-Legendre panels used over ``[t0, t1]``.
+    nodes_per_panel : int
+        Gauss-Legendre nodes per panel of the returned (fine) rule.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    x_final: np.ndarray
+    error_estimate: float
+    panels: int
+    nodes_per_panel: int
+
+    def terminal_error(self, x1: object) -> float:
+        """``|x_final - x1|`` (2-norm); see :func:`terminal_error`."""
+        return terminal_error(self, x1)
+
+
+def terminal_error(sim: Simulation, x1: object) -> float:
+    """2-norm distance of the simulated terminal state from a target ``x1``.
+
+    Parameters
+    ----------
+    sim : Simulation
+        A result of :func:`simulate`.
+    x1 : array_like, shape (n_states,)
+        Target state.
+
+    Raises
+    ------
+    ValueError
+        If ``x1`` has the wrong length or non-finite entries.
+    """
+    if not isinstance(sim, Simulation):
+        raise TypeError(f"sim must be a Simulation, got {type(sim).__name__}")
+    target = val.finite_vector("x1", x1, sim.x_final.shape[0])
+    return float(np.linalg.norm(sim.x_final - target))
+
+
+# -- public functions -----------------------------------------------------------------------
+
+
+def simulate(
+    model: HubBeam,
+    control: Control,
+    x0: object,
+    t_span: object,
+    times: object = None,
+    *,
+    panels: int | None = None,
+    nodes_per_panel: int = 16,
+    breakpoints: object = None,
+) -> Simulation:
+    """Integrate (2.1) exactly (to quadrature accuracy) under the input ``v = control(t)``.
+
+    Parameters
+    ----------
+    model : HubBeam
+        The model; only ``model.omega`` and ``model.b`` are used.
+    control : callable
+        The hub acceleration ``v(t)``, **vectorized**: called with a float64 ndarray of times
+        (any shape) it must return real finite values of the same shape. A constant ``a`` is
+        ``lambda t: np.full_like(t, a)``. It is called on batches of quadrature nodes.
+    x0 : array_like, shape (n_states,)
+        State at ``t0``, in the order ``(xi_0, eta_0, xi_1, eta_1, ..., xi_N, eta_N)``.
+    t_span : (float, float)
+        ``(t0, t1)`` with ``t1 > t0``.
+    times : array_like, optional
+        Strictly increasing output times in ``[t0, t1]``; default ``(t0, t1)``.
+    panels : int, optional
+        Number of panels over ``[t0, t1]`` (their width; every interval between output
+        times and break points gets at least one). Default: enough for the fastest mode and
+        at least :data:`MIN_PANELS`. Fewer panels than the default may under-resolve; the
+        ``error_estimate`` then says so.
+    nodes_per_panel : int, optional
+        Gauss-Legendre nodes per panel (2..64), default 16.
+    breakpoints : array_like, optional
+        Times in ``(t0, t1)`` where the control may have a kink or jump; panels are aligned
+        to them. They are not output times.
+
+    Returns
+    -------
+    Simulation
+
+    Raises
+    ------
+    ValueError
+        For a bad ``x0``, ``t_span``, ``times``, ``panels``, ``nodes_per_panel`` or
+        ``breakpoints``, or if ``control`` returns values of the wrong shape, complex or
+        non-finite values; the message names the argument.
+    TypeError
+        If ``model`` is not a :class:`HubBeam` or ``control`` is not callable.
+    """
+    _check_model(model)
+    if not callable(control):
+        raise TypeError(f"control must be a callable v(t), got {type(control).__name__}")
+    x0 = model.check_state(x0, "x0")
+    t0, t1 = _check_span(t_span)
+    out_t = _check_times("times", times, t0, t1, closed=True)
+    brk = _check_times("breakpoints", breakpoints, t0, t1, closed=False)
+    n = val.count("nodes_per_panel", nodes_per_panel, minimum=2, maximum=64)
+    if panels is not None:
+        panels = val.count("panels", panels, maximum=MAX_PANELS)
+    if out_t is None:
+        out_t = np.array([t0, t1])
+
+    grid = np.unique(np.concatenate(([t0, t1], out_t, brk if brk is not None else [])))
+    h_target = _panel_width(model, t1 - t0, n, panels)
+    counts = _panel_counts(grid, h_target)
+    n_coarse = max(1, (3 * n) // 4)
+
+    rules = (_gauss(n), _gauss(n_coarse))
+    integrals = _interval_integrals(model, control, grid, counts, rules)
+    fine = _propagate(model, x0, grid, integrals[0])
+    coarse = _propagate(model, x0, grid, integrals[1])
+
+    pick = np.searchsorted(grid, out_t)
+    x = np.ascontiguousarray(fine[:, pick])
+    x_final = fine[:, -1].copy()
+    est = float(np.linalg.norm(x_final - coarse[:, -1]))
+    t_out = out_t.copy()
+    for arr in (t_out, x, x_final):
+        arr.setflags(write=False)
+    return Simulation(
+        t=t_out,
+        x=x,
+        x_final=x_final,
+        error_estimate=est,
+        panels=int(counts.sum()),
+        nodes_per_panel=n,
+    )
+
+
+def free_response(model: HubBeam, x0: object, t: object, t0: float = 0.0) -> np.ndarray:
+    """The unforced motion ``exp(A (t - t0)) x0`` in closed form.
+
+    The hub rotates uniformly (``theta = theta0 + eta0 (t - t0)``) and each pair
+    ``(xi_j, eta_j)`` rotates clockwise by the angle ``omega_j (t - t0)``, computed in
+    double-double arithmetic so that large angles keep full accuracy.
+
+    Parameters
+    ----------
+    model : HubBeam
+    x0 : array_like, shape (n_states,)
+        State at ``t0``.
+    t : float or array_like
+        Times (any shape, any sign of ``t - t0``).
+    t0 : float, optional
+        Time of ``x0``; default 0.
+
+    Returns
+    -------
+    ndarray, shape (n_states,) + shape(t)
+    """
+    _check_model(model)
+    x0 = model.check_state(x0, "x0")
+    t0 = val.real_float("t0", t0)
+    tt = val.finite_times("t", t)
+    d_hi, d_lo = _two_sum(tt, -t0)
+    out = np.empty((model.n_states, *tt.shape))
+    out[0] = x0[0] + x0[1] * d_hi + x0[1] * d_lo
+    out[1] = x0[1]
+    w = model.omega.reshape((-1,) + (1,) * tt.ndim)
+    rot = _expmi(*_dd_times(w, d_hi, d_lo))
+    z = rot * (x0[2::2] + 1j * x0[3::2]).reshape(w.shape)
+    out[2::2] = z.real
+    out[3::2] = z.imag
+    return out
+
+
+# -- argument checks ------------------------------------------------------------------------
+
+
+def _check_model(model: object) -> None:
+    if not isinstance(model, HubBeam):
+        raise TypeError(f"model must be a hubbeam HubBeam, got {type(model).__name__}")
+
+
+def _check_span(t_span: object) -> tuple[float, float]:
+    try:
+        t0, t1 = t_span  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise ValueError(f"t_span must be a pair (t0, t1), got {t_span!r}") from None
+    vals = []
+    for v in (t0, t1):
+        if isinstance(v, np.generic):
+            v = v.item()
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
+            raise ValueError(f"t_span must hold two finite real numbers, got {t_span!r}")
+        vals.append(float(v))
+    if not vals[1] > vals[0]:
+        raise ValueError(f"t_span must have t1 > t0, got {t_span!r}")
+    return vals[0], vals[1]
+
+
+def _check_times(name: str, value: object, t0: float, t1: float, *, closed: bool):
+    if value is None:
+        return None
+    arr = val.finite_vector(name, value)
+    if arr.size == 0:
+        raise ValueError(f"{name} must not be empty")
+    if np.any(np.diff(arr) <= 0):
+        raise ValueError(f"{name} must be strictly increasing")
+    if closed and (arr[0] < t0 or arr[-1] > t1):
+        raise ValueError(f"{name} must lie in [t0, t1] = [{t0!r}, {t1!r}]")
+    if not closed and (arr[0] <= t0 or arr[-1] >= t1):
+        raise ValueError(f"{name} must lie strictly inside (t0, t1) = ({t0!r}, {t1!r})")
+    return arr
+
+
+# -- panels and quadrature ------------------------------------------------------------------
+
+
+@lru_cache(maxsize=16)
+def _gauss(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre rule on ``[-1, 1]``: nodes, weights (read-only)."""
+    g, w = np.polynomial.legendre.leggauss(n)
+    g.setflags(write=False)
+    w.setflags(write=False)
+    return g, w
+
+
+def _panel_width(model: HubBeam, span: float, n: int, panels: int | None) -> float:
+    """Target panel width over a span of length ``span``."""
+    if panels is not None:
+        return span / panels
+    h_freq = PHASE_PER_NODE * n / float(np.max(model.omega))
+    return min(span / MIN_PANELS, h_freq)
+
+
+def _panel_counts(grid: np.ndarray, h_target: float) -> np.ndarray:
+    """Panels per interval of ``grid``: at least one, width at most ~``h_target``."""
+    d = np.diff(grid)
+    counts = np.maximum(1, np.ceil(d / h_target * (1.0 - 1e-12))).astype(np.int64)
+    total = int(counts.sum())
+    if total > MAX_PANELS:
+        raise ValueError(
+            f"the simulation needs {total} panels (more than {MAX_PANELS}): shorten t_span, "
+            "use fewer modes, or pass a smaller panels="
+        )
+    return counts
+
+
+@dataclass(frozen=True)
+class _Integrals:
+    """Per interval ``[tau_i, tau_{i+1}]``: ``int v``, ``int (tau_{i+1} - s) v`` and, per
+    mode, ``int exp(-i omega_j (tau_{i+1} - s)) v(s) ds`` (shape (N, intervals))."""
+
+    rate: np.ndarray
+    angle: np.ndarray
+    modal: np.ndarray
+
+
+def _interval_integrals(
+    model: HubBeam,
+    control: Control,
+    grid: np.ndarray,
+    counts: np.ndarray,
+    rules: tuple[tuple[np.ndarray, np.ndarray], ...],
+) -> list[_Integrals]:
+    """The integrals of every interval for each Gauss rule (same panels, shared phases)."""
+    omega = model.omega
+    n_int = counts.size
+    h_int = np.diff(grid) / counts
+    ends = grid[1:]
+    starts = np.concatenate(([0], np.cumsum(counts)))
+    total = int(starts[-1])
+    chunk = max(1, _CHUNK_ELEMENTS // max(omega.size, sum(g.size for g, _ in rules)))
+    acc = [
+        (np.zeros(n_int), np.zeros(n_int), np.zeros((omega.size, n_int), dtype=complex))
+        for _ in rules
+    ]
+    inner_cache: dict[tuple[int, int], np.ndarray] = {}
+    for p0 in range(0, total, chunk):
+        p1 = min(total, p0 + chunk)
+        iv = np.searchsorted(starts, np.arange(p0, p1), side="right") - 1
+        m = (starts[iv + 1] - 1 - np.arange(p0, p1)).astype(float)
+        h = h_int[iv]
+        runs, run_iv = _runs(iv)
+        outer = _expmi(*_outer_phase(omega, h, m))  # (N, L)
+        values = _eval_control(control, ends[iv], h, m, rules)
+        for r, ((g, _), vw) in enumerate(zip(rules, values, strict=True)):
+            vsum = vw.sum(axis=1)
+            moment = h * (m * vsum + vw @ ((1.0 - g) / 2.0))
+            inner = np.empty((omega.size, iv.size), dtype=complex)
+            for (a, b), i in zip(runs, run_iv, strict=True):
+                key = (r, int(i))
+                pm = inner_cache.get(key)
+                if pm is None:
+                    if len(inner_cache) > 4096:
+                        inner_cache.clear()
+                    pm = _expmi(np.outer(omega * h_int[i], (1.0 - g) / 2.0), 0.0)
+                    inner_cache[key] = pm
+                blk = vw[a:b].T
+                inner.real[:, a:b] = pm.real @ blk
+                inner.imag[:, a:b] = pm.imag @ blk
+            rate, angle, modal = acc[r]
+            rate[run_iv] += _segment_sums(vsum, runs)
+            angle[run_iv] += _segment_sums(moment, runs)
+            modal[:, run_iv] += _segment_sums(outer * inner, runs)
+    return [_Integrals(rate=a, angle=b, modal=c) for a, b, c in acc]
+
+
+def _runs(iv: np.ndarray) -> tuple[list[tuple[int, int]], np.ndarray]:
+    """Contiguous runs of equal interval index: ``[(start, stop), ...]`` and their index."""
+    cut = np.flatnonzero(np.diff(iv)) + 1
+    edges = np.concatenate(([0], cut, [iv.size]))
+    return list(zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True)), iv[edges[:-1]]
+
+
+def _segment_sums(a: np.ndarray, runs: list[tuple[int, int]]) -> np.ndarray:
+    """Sums of ``a`` over the runs along its last axis (pairwise summation for few runs)."""
+    if len(runs) <= 16:
+        return np.stack([a[..., i:j].sum(axis=-1) for i, j in runs], axis=-1)
+    return np.add.reduceat(a, [i for i, _ in runs], axis=-1)
+
+
+def _eval_control(
+    control: Control,
+    end: np.ndarray,
+    h: np.ndarray,
+    m: np.ndarray,
+    rules: tuple[tuple[np.ndarray, np.ndarray], ...],
+) -> list[np.ndarray]:
+    """Weighted control samples ``(h/2) w_q v(s_q)`` per panel for each rule, one call."""
+    nodes = [end[:, None] - h[:, None] * (m[:, None] + (1.0 - g) / 2.0) for g, _ in rules]
+    flat = np.concatenate([s.ravel() for s in nodes])
+    raw = control(flat)
+    if np.iscomplexobj(raw):
+        raise ValueError("control must return real values, got a complex array")
+    try:
+        v = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"control must return an array of real numbers: {exc}") from None
+    if v.shape != flat.shape:
+        raise ValueError(
+            f"control must be vectorized: called with an array of shape {flat.shape} it "
+            f"returned shape {v.shape} (for a constant a use lambda t: np.full_like(t, a))"
+        )
+    bad = ~np.isfinite(v)
+    if bad.any():
+        raise ValueError(f"control returned non-finite values, e.g. at t = {flat[bad][0]!r}")
+    out = []
+    pos = 0
+    for s, (_, w) in zip(nodes, rules, strict=True):
+        vs = v[pos : pos + s.size].reshape(s.shape)
+        pos += s.size
+        out.append(vs * (0.5 * h[:, None] * w))
+    return out
+
+
+def _propagate(model: HubBeam, x0: np.ndarray, grid: np.ndarray, it: _Integrals) -> np.ndarray:
+    """States at every grid time from the interval integrals (exact free motion between)."""
+    states = np.empty((model.n_states, grid.size))
+    states[:, 0] = x0
+    theta, rate = x0[0], x0[1]
+    z = x0[2::2] + 1j * x0[3::2]
+    ib = 1j * model.b
+    for i in range(grid.size - 1):
+        d_hi, d_lo = _two_sum(grid[i + 1], -grid[i])
+        theta = theta + rate * d_hi + rate * d_lo + it.angle[i]
+        rate = rate + it.rate[i]
+        z = _expmi(*_dd_times(model.omega, d_hi, d_lo)) * z + ib * it.modal[:, i]
+        states[0, i + 1] = theta
+        states[1, i + 1] = rate
+        states[2::2, i + 1] = z.real
+        states[3::2, i + 1] = z.imag
+    return states
+
+
+# -- accurate phases ------------------------------------------------------------------------
+
+_SPLITTER = 134217729.0  # 2**27 + 1
+
+
+def _split(a):
+    """Dekker's split of ``a`` into two halves with 26 significant bits each."""
+    c = _SPLITTER * a
+    hi = c - (c - a)
+    return hi, a - hi
+
+
+def _two_prod(a, b):
+    """``a * b = p + e`` exactly (Dekker), elementwise."""
+    p = a * b
+    ah, al = _split(a)
+    bh, bl = _split(b)
+    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    return p, e
+
+
+def _two_sum(a, b):
+    """``a + b = s + e`` exactly (Knuth), elementwise."""
+    s = a + b
+    bb = s - a
+    e = (a - (s - bb)) + (b - bb)
+    return s, e
+
+
+def _dd_times(w, d_hi, d_lo):
+    """``w * (d_hi + d_lo)`` as an unevaluated sum ``hi + lo``."""
+    p, e = _two_prod(w, d_hi)
+    return p, e + w * d_lo
+
+
+def _outer_phase(omega: np.ndarray, h: np.ndarray, m: np.ndarray):
+    """``omega_j h_k m_k`` (shape (N, L)) as ``hi + lo`` in double-double arithmetic."""
+    c_hi, c_lo = _two_prod(omega[:, None], h[None, :])
+    p, e = _two_prod(c_hi, m[None, :])
+    return p, e + c_lo * m[None, :]
+
+
+def _expmi(hi, lo):
+    """``exp(-i (hi + lo))`` for ``|lo| << 1`` (first order in ``lo`` suffices)."""
+    c = np.cos(hi)
+    s = np.sin(hi)
+    out = np.empty(np.broadcast(c, lo).shape, dtype=complex)
+    out.real = c - s * lo
+    out.imag = -(s + c * lo)
+    return out
