@@ -1,0 +1,244 @@
+"""Arithmetic backends for the flat-output operators: float64 and multiprecision balls.
+
+Both backends represent polynomials in scaled time ``tau = (t - t0)/T`` on ``[0, 1]`` and
+offer the same handful of operations, so the operator algebra in :mod:`hubbeam.flat` is
+written once:
+
+- :class:`Float64Backend`: Bernstein coefficients in numpy arrays (real or complex). The
+  degree is kept fixed (derivatives are elevated back), nothing is ever expanded in
+  monomials, and de Casteljau-stable positive combinations are used throughout.
+- :class:`ArbBackend`: python-flint ``arb_poly``/``acb_poly`` in the monomial basis at a
+  chosen number of bits. Ball arithmetic carries a rigorous error bound through every
+  operation; :meth:`ArbBackend.chebyshev` refuses (raises :class:`InsufficientPrecision`)
+  when the bound is too wide to give float64-accurate values, so a result is never
+  silently wrong.
+
+Each backend converts its polynomials into Chebyshev coefficients on ``[-1, 1]`` in
+float64, which is what the fast evaluator of a plan uses.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from math import comb
+
+import numpy as np
+
+from . import bernstein as bz
+
+__all__ = ["ArbBackend", "Float64Backend", "InsufficientPrecision", "make_backend"]
+
+
+class InsufficientPrecision(ArithmeticError):
+    """Raised inside a backend when its working precision cannot deliver a result."""
+
+
+class Float64Backend:
+    """float64 Bernstein arithmetic (fast; accurate for moderate numbers of modes)."""
+
+    name = "float64"
+    bits = 53
+
+    def __init__(self, degree: int) -> None:
+        self.degree = degree  # every polynomial is kept at this degree
+
+    # scalars -------------------------------------------------------------------------
+    def real(self, x: float) -> float:
+        return float(x)
+
+    def imag_unit(self) -> complex:
+        return 1j
+
+    def to_float(self, x) -> complex:
+        return complex(x)
+
+    # polynomials ---------------------------------------------------------------------
+    def fit(self, c: np.ndarray) -> np.ndarray:
+        """Elevate ``c`` to the backend degree."""
+        c = np.asarray(c)
+        while c.shape[-1] - 1 < self.degree:
+            c = bz.elevate(c)
+        if c.shape[-1] - 1 != self.degree:
+            raise ValueError("polynomial degree exceeds the backend degree")
+        return c
+
+    def transition(self, m: int) -> np.ndarray:
+        """The minimal rest-to-rest transition of degree ``2m - 1``: ``I_tau(m, m)``."""
+        return np.concatenate([np.zeros(m), np.ones(m)])
+
+    def hermite(self, d0: np.ndarray, d1: np.ndarray, n: int) -> np.ndarray:
+        """Degree-``n`` polynomial with ``tau``-derivatives ``d0`` at 0 and ``d1`` at 1."""
+        return self.fit(bz.from_endpoint_derivatives(np.asarray(d0), np.asarray(d1), n))
+
+    def complex_poly(self, p: np.ndarray) -> np.ndarray:
+        return np.asarray(p, dtype=complex)
+
+    def deriv(self, p: np.ndarray) -> np.ndarray:
+        return bz.derivative_same_degree(p)
+
+    def mul_linear(self, p: np.ndarray, r0, r1) -> np.ndarray:
+        """``p (r0 + r1 tau)``, elevated to the backend degree."""
+        return self.fit(bz.multiply_linear(p, r0, r1))
+
+    def chebyshev(self, polys: list) -> np.ndarray:
+        """Chebyshev coefficients on ``[-1, 1]``, shape ``(degree + 1, len(polys))``."""
+        if not polys:
+            return np.zeros((self.degree + 1, 0))
+        c = np.stack([self.fit(p) for p in polys], axis=-1)
+        return bz.chebyshev_matrix(self.degree) @ c
+
+    def values(self, p: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        return bz.evaluate(p, tau)
+
+
+class ArbBackend:
+    """Multiprecision ball arithmetic (python-flint) in the monomial basis of ``tau``."""
+
+    name = "arb"
+
+    def __init__(self, bits: int, degree: int) -> None:
+        import flint
+
+        self.flint = flint
+        self.bits = int(bits)
+        self.degree = degree
+        self.name = f"arb{self.bits}"
+
+    def __enter__(self) -> ArbBackend:
+        self._saved = self.flint.ctx.prec
+        self.flint.ctx.prec = self.bits
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.flint.ctx.prec = self._saved
+
+    # scalars -------------------------------------------------------------------------
+    def real(self, x: float):
+        return self.flint.arb(float(x))
+
+    def imag_unit(self):
+        return self.flint.acb(0, 1)
+
+    def exact(self, q: Fraction):
+        return self.flint.arb(self.flint.fmpq(q.numerator, q.denominator))
+
+    # polynomials ---------------------------------------------------------------------
+    def transition(self, m: int):
+        """``I_tau(m, m)``: the normalized integral of ``tau^(m-1) (1-tau)^(m-1)``, exactly."""
+        f = self.flint
+        base = f.fmpq_poly([0, 1]) * f.fmpq_poly([1, -1])
+        integ = (base ** (m - 1)).integral()
+        integ = integ / integ(1)
+        return f.arb_poly([f.arb(c) for c in integ.coeffs()])
+
+    def hermite(self, d0, d1, n: int):
+        """Degree-``n`` polynomial with ``tau``-derivatives ``d0`` at 0 and ``d1`` at 1.
+
+        Bernstein control points by the exact endpoint formulas, then monomial coefficients
+        ``a_m = C(n, m) sum_{k<=m} (-1)^(m-k) C(m, k) c_k``; the ball arithmetic accounts for
+        the growth of these coefficients.
+        """
+        f = self.flint
+        m = len(d0)
+        c = [f.arb(0)] * (n + 1)
+        for k in range(m):
+            s0 = f.arb(0)
+            s1 = f.arb(0)
+            for i in range(k + 1):
+                w = f.fmpq(comb(k, i)) / f.fmpq(_falling(n, i))
+                s0 += f.arb(w) * d0[i]
+                s1 += f.arb(w) * d1[i] * (-1) ** i
+            c[k] = s0
+            c[n - k] = s1
+        for g in range(m, n - m + 1):  # free points, linear between the two ends
+            lam = f.arb(f.fmpq(g - (m - 1), n - 2 * m + 2))
+            c[g] = (1 - lam) * c[m - 1] + lam * c[n - m + 1]
+        coeffs = []
+        for mm in range(n + 1):
+            acc = f.arb(0)
+            for k in range(mm + 1):
+                acc += c[k] * ((-1) ** (mm - k) * comb(mm, k))
+            coeffs.append(acc * comb(n, mm))
+        return f.arb_poly(coeffs)
+
+    def complex_poly(self, p):
+        return self.flint.acb_poly(p)
+
+    def to_float(self, x) -> complex:
+        return complex(_mid(self.flint.acb(x)))
+
+    def deriv(self, p):
+        return p.derivative()
+
+    def mul_linear(self, p, r0, r1):
+        lin = type(p)([r0, r1]) if not isinstance(r0, self.flint.acb) else None
+        if lin is None:
+            lin = self.flint.acb_poly([r0, r1])
+            p = self.flint.acb_poly(p)
+        return p * lin
+
+    def fit(self, p):
+        return p
+
+    def _nodes(self, m: int):
+        f = self.flint
+        pi = f.arb.pi()
+        return [(1 + (pi * f.arb(f.fmpq(2 * k + 1, 2 * m))).cos()) / 2 for k in range(m)]
+
+    def chebyshev(self, polys: list) -> np.ndarray:
+        """Chebyshev coefficients, shape ``(degree + 1, len(polys))``, in float64.
+
+        Raises
+        ------
+        InsufficientPrecision
+            If a value at a Chebyshev node is not known to about 1e-17 relative to the
+            polynomial's size.
+        """
+        m = self.degree + 1
+        nodes = self._nodes(m)
+        out = []
+        for p in polys:
+            vals = p.evaluate(nodes) if p.degree() >= 0 else [self.flint.arb(0)] * m
+            mids = np.array([_mid(v) for v in vals])
+            rads = np.array([_rad(v) for v in vals])
+            scale = np.max(np.abs(mids)) if mids.size else 0.0
+            if np.any(~np.isfinite(rads)) or np.max(rads, initial=0.0) > 1e-17 * max(
+                scale, 1e-300
+            ):
+                if scale > 0 or np.max(rads, initial=0.0) > 1e-300:
+                    raise InsufficientPrecision(
+                        f"{self.bits} bits: node values known only to "
+                        f"{np.max(rads) / max(scale, 1e-300):.1e} relative"
+                    )
+            out.append(bz.values_to_chebyshev(mids))
+        return np.stack(out, axis=-1) if out else np.zeros((m, 0))
+
+
+def _falling(n: int, i: int) -> int:
+    out = 1
+    for r in range(i):
+        out *= n - r
+    return out
+
+
+def _mid(v) -> complex:
+    import flint
+
+    if isinstance(v, flint.acb):
+        return complex(float(v.real.mid()), float(v.imag.mid()))
+    return float(v.mid())
+
+
+def _rad(v) -> float:
+    import flint
+
+    if isinstance(v, flint.acb):
+        return float(v.real.rad()) + float(v.imag.rad())
+    return float(v.rad())
+
+
+def make_backend(precision: object, degree: int):
+    """A backend for ``precision``: ``"float64"`` or a number of bits for arb."""
+    if precision == "float64":
+        return Float64Backend(degree)
+    return ArbBackend(int(precision), degree)

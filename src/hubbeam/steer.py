@@ -1,0 +1,420 @@
+"""Two-point steering of (2.1) through the flat output (Theorem 2), self-verified.
+
+:func:`steer` plans the control that takes the model from ``x0`` at ``t0`` to ``x1`` at
+``t1``; :func:`rest_to_rest` is the common slew. Every plan is checked by an independent
+simulation (:func:`hubbeam.simulate.simulate`, which shares no code with the flat-output
+formulas) before it is returned, and the working precision is raised until the verified
+terminal error meets ``rtol``. The result is a :class:`Maneuver`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from . import _validate as val
+from .errors import PrecisionError
+from .flat import ModalSeries
+from .model import HubBeam
+from .precision import ArbBackend, Float64Backend, InsufficientPrecision
+from .trajectory import Problem, default_family, free_motion
+
+__all__ = ["Maneuver", "Verification", "rest_to_rest", "steer"]
+
+#: Largest working precision (bits) tried by ``precision="auto"``.
+MAX_BITS = 16384
+#: Above this many modes ``"auto"`` goes straight to multiprecision (measured: the float64
+#: Bernstein route stays below 1e-9 only up to about this size; see benchmarks/).
+FLOAT64_MAX_MODES = 60
+
+
+@dataclass(frozen=True)
+class Verification:
+    """How a plan was checked.
+
+    Attributes
+    ----------
+    terminal_error : float
+        ``|x(t1) - x1| / scale`` where ``x(t1)`` comes from the independent simulator.
+    absolute_error : float
+        ``|x(t1) - x1|`` (2-norm, normalized state).
+    scale : float
+        ``max(|x0|, |x1|, 1e-300)``: the size of the boundary data.
+    simulator_error : float
+        The simulator's own error estimate on ``x(t1)`` (absolute).
+    precision : str
+        ``"float64"`` or ``"arbNNN"`` (NNN bits of ball arithmetic).
+    rtol : float
+        The tolerance that was asked for.
+    attempts : tuple of (str, float)
+        Each precision tried and the relative error it reached (``inf`` if it could not
+        produce a plan).
+    """
+
+    terminal_error: float
+    absolute_error: float
+    scale: float
+    simulator_error: float
+    precision: str
+    rtol: float
+    attempts: tuple[tuple[str, float], ...] = ()
+
+    @property
+    def passed(self) -> bool:
+        """Whether ``terminal_error <= rtol``."""
+        return self.terminal_error <= self.rtol
+
+
+@dataclass(frozen=True, eq=False)
+class Maneuver:
+    """A verified steering plan, in the spirit of scipy's ``OdeResult``.
+
+    All functions of time take an array of times in ``[t0, t1]`` and are vectorized float64.
+
+    Attributes
+    ----------
+    model : HubBeam
+        The model the plan was made for.
+    x0, x1 : ndarray
+        Boundary states (normalized, the paper's order).
+    t0, t1 : float
+        The interval.
+    trajectory : object
+        The flat-output family used (``.name`` says which).
+    verification : Verification
+        The independent check.
+    plan_time : float
+        Seconds spent planning, including verification.
+    """
+
+    model: HubBeam
+    x0: np.ndarray
+    x1: np.ndarray
+    t0: float
+    t1: float
+    trajectory: object
+    verification: Verification
+    plan_time: float
+    _control: ModalSeries = field(repr=False)
+    _problem: Problem = field(repr=False)
+    _precision: object = field(repr=False)
+
+    @property
+    def precision(self) -> str:
+        """The working precision of the plan (``"float64"`` or ``"arbNNN"``)."""
+        return self.verification.precision
+
+    @property
+    def duration(self) -> float:
+        return self.t1 - self.t0
+
+    def _times(self, t: object) -> np.ndarray:
+        tt = val.finite_times("t", t)
+        span = self.t1 - self.t0
+        if np.any(tt < self.t0 - 1e-12 * span) or np.any(tt > self.t1 + 1e-12 * span):
+            raise ValueError(f"t must lie in [t0, t1] = [{self.t0}, {self.t1}]")
+        return tt
+
+    def control(self, t: object) -> np.ndarray:
+        """The hub angular acceleration ``v(t) = theta''(t)`` [rad/s^2]."""
+        return self._control(self._times(t))[0]
+
+    __call__ = control
+
+    @cached_property
+    def _state_series(self) -> tuple[ModalSeries, bool]:
+        return _state(self._precision, self.trajectory, self._problem)
+
+    def state(self, t: object) -> np.ndarray:
+        """Planned state, shape ``(n_states,) + t.shape``, from the flat parametrization."""
+        tt = self._times(t)
+        series, free = self._state_series
+        x = series(tt)
+        if free:
+            x = x + free_motion(self.model.omega, self.x0, self.t0, tt)
+        return x
+
+    def flat_output(self, t: object, derivative: int = 0) -> np.ndarray:
+        """The normalized flat output ``Y = y / c0`` (or its ``derivative``-th derivative).
+
+        ``Y = theta + sum_j chat_j xi_j`` with ``chat_j = c_j / c0`` (see
+        :func:`hubbeam.flat.flat_coefficients`); evaluated in float64, so for many modes
+        the high derivatives may overflow.
+        """
+        k = val.count("derivative", derivative, minimum=0, maximum=self._problem.n_modes * 4 + 4)
+        tt = self._times(t)
+        be = Float64Backend(self.trajectory.degree(self._problem.n_modes))
+        series, free = self.trajectory.flat_output(be, self._problem, k)
+        y = series(tt)[0]
+        if free:
+            y = y + _free_flat(self._problem, tt, k)
+        return y
+
+    def torque(self, t: object) -> np.ndarray:
+        """Hub torque [N m] realizing the plan (needs the hub inertia)."""
+        tt = self._times(t)
+        return self.model.torque(self.control(tt), self.state(tt))
+
+    def tip_deflection(self, t: object) -> np.ndarray:
+        """Tip deflection ``w(l, t)`` [m] along the plan (needs mode shapes)."""
+        return self.model.tip_deflection(self.state(t))
+
+    def root_moment(self, t: object) -> np.ndarray:
+        """Root bending moment ``EI w_xx(0, t)`` [N m] along the plan."""
+        return self.model.root_moment(self.state(t))
+
+    @cached_property
+    def _quadrature(self) -> tuple[np.ndarray, np.ndarray]:
+        return _fine_rule(self.model, self.t0, self.t1, self.trajectory.degree(self.model.n_modes))
+
+    @cached_property
+    def peak_control(self) -> float:
+        """``max |v(t)|`` on ``[t0, t1]``, sampled densely [rad/s^2]."""
+        nodes, _ = self._quadrature
+        grid = np.concatenate([[self.t0], nodes, [self.t1]])
+        return float(np.max(np.abs(self._control(grid)[0])))
+
+    @cached_property
+    def control_energy(self) -> float:
+        """``int_{t0}^{t1} v(t)^2 dt`` [rad^2/s^3]."""
+        nodes, weights = self._quadrature
+        return float(weights @ self._control(nodes)[0] ** 2)
+
+
+def _free_flat(problem: Problem, t: np.ndarray, k: int) -> np.ndarray:
+    """k-th derivative of the flat output of the free motion from ``x0``."""
+    from .trajectory import _chat
+
+    be = Float64Backend(1)
+    from .flat import scalars
+
+    chat = np.array(_chat(be, scalars(be, problem.omega, problem.b, problem.T)))
+    x0, w = problem.x0, problem.omega
+    dt = t - problem.t0
+    rigid = {0: x0[0] + x0[1] * dt, 1: np.full_like(dt, x0[1])}.get(k, np.zeros_like(dt))
+    z = x0[2::2] - 1j * x0[3::2]
+    with np.errstate(over="ignore", invalid="ignore"):
+        modal = ((chat * z * (1j * w) ** k)[:, None] * np.exp(1j * np.outer(w, dt))).real
+    return rigid + modal.sum(axis=0)
+
+
+def _fine_rule(model: HubBeam, t0: float, t1: float, degree: int):
+    """Composite Gauss-Legendre rule resolving both the polynomial degree and the modes."""
+    span = t1 - t0
+    cycles = float(np.max(model.omega)) * span / (2 * np.pi)
+    panels = int(min(max(4, degree // 8, 2 * cycles), 200_000))
+    g, w = np.polynomial.legendre.leggauss(16)
+    edges = np.linspace(t0, t1, panels + 1)
+    h = np.diff(edges)
+    nodes = (edges[:-1, None] + 0.5 * h[:, None] * (g + 1.0)).ravel()
+    weights = (0.5 * h[:, None] * w).ravel()
+    return nodes, weights
+
+
+def _make(precision, degree: int):
+    return Float64Backend(degree) if precision == "float64" else ArbBackend(int(precision), degree)
+
+
+def _plan_series(precision, family, problem: Problem) -> ModalSeries:
+    be = _make(precision, family.degree(problem.n_modes))
+    if isinstance(be, ArbBackend):
+        with be:
+            return family.control(be, problem)
+    return family.control(be, problem)
+
+
+def _state(precision, family, problem: Problem):
+    be = _make(precision, family.degree(problem.n_modes))
+    if isinstance(be, ArbBackend):
+        with be:
+            return family.state(be, problem)
+    return family.state(be, problem)
+
+
+def _check_rtol(rtol: object) -> float:
+    r = val.real_float("rtol", rtol)
+    if not 0.0 < r < 1.0:
+        raise ValueError(f"rtol must lie in (0, 1), got {rtol!r}")
+    return r
+
+
+def _precisions(precision: object, n_modes: int, degree: int) -> list:
+    if precision == "auto":
+        start = 64 * -(-(4 * degree + 256) // 64)
+        bits = []
+        b = start
+        while b <= MAX_BITS:
+            bits.append(b)
+            b *= 2
+        return (["float64"] if n_modes <= FLOAT64_MAX_MODES else []) + bits
+    if precision == "float64":
+        return ["float64"]
+    if precision in ("multiprecision", "arb"):
+        return _precisions("auto", 10**9, degree)
+    if isinstance(precision, int | np.integer) and not isinstance(precision, bool):
+        if not 53 <= int(precision) <= 1 << 20:
+            raise ValueError(f"precision in bits must lie in [53, 2**20], got {precision}")
+        return [int(precision)]
+    raise ValueError(
+        f"precision must be 'auto', 'float64', 'multiprecision' or a number of bits, "
+        f"got {precision!r}"
+    )
+
+
+def steer(
+    model: HubBeam,
+    x0: object,
+    x1: object,
+    t0: float,
+    t1: float,
+    *,
+    rtol: float = 1e-9,
+    precision: object = "auto",
+    trajectory: object = None,
+) -> Maneuver:
+    """Plan and verify the control that steers (2.1) from ``x0`` at ``t0`` to ``x1`` at ``t1``.
+
+    Parameters
+    ----------
+    model : HubBeam
+        The linear model (2.1).
+    x0, x1 : array_like
+        Start and target states, length ``model.n_states``, in the paper's order
+        ``(theta, theta', omega_1 q_1, q_1', ...)``; build them with ``model.state(...)``.
+    t0, t1 : float
+        Start and end times, ``t1 > t0``.
+    rtol : float, optional
+        Required terminal accuracy, relative to ``max(|x0|, |x1|)``, verified by an
+        independent simulation. In ``(0, 1)``; default 1e-9.
+    precision : {"auto", "float64", "multiprecision"} or int, optional
+        Working precision of the plan: ``"auto"`` tries float64 and then ball arithmetic
+        with more and more bits until the verified error meets ``rtol``; an int forces that
+        many bits. The returned functions always evaluate in float64.
+    trajectory : object, optional
+        A flat-output family (:class:`~hubbeam.trajectory.MinimalPolynomial`,
+        :class:`~hubbeam.trajectory.FreeMotionBlend` or your own). Default: the paper's
+        minimal polynomial for rest-to-rest data, the free-motion blend otherwise.
+
+    Returns
+    -------
+    Maneuver
+
+    Raises
+    ------
+    ValueError
+        For bad arguments (wrong state lengths, non-finite values, ``t1 <= t0``, ``rtol``
+        outside (0, 1)); the message names the argument.
+    PrecisionError
+        If no precision reaches ``rtol``; the message says what was reached and what to
+        change.
+    """
+    start = time.perf_counter()
+    if not isinstance(model, HubBeam):
+        raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
+    xa = model.check_state(x0, "x0")
+    xb = model.check_state(x1, "x1")
+    ta = val.real_float("t0", t0)
+    tb = val.real_float("t1", t1)
+    if not tb > ta:
+        raise ValueError(f"t1 must be greater than t0, got t0={t0!r}, t1={t1!r}")
+    if (tb - ta) <= 1e-12 * max(abs(ta), abs(tb)):
+        raise ValueError("t1 - t0 is too small to be resolved in float64")
+    rtol = _check_rtol(rtol)
+    problem = Problem(model.omega, model.b, xa, xb, ta, tb)
+    family = default_family(problem) if trajectory is None else trajectory
+    for attr in ("degree", "control", "state", "name"):
+        if not hasattr(family, attr):
+            raise TypeError(f"trajectory must provide {attr!r}; got {family!r}")
+    degree = family.degree(problem.n_modes)
+    scale = max(float(np.linalg.norm(xa)), float(np.linalg.norm(xb)), 1e-300)
+
+    from .simulate import simulate
+
+    attempts: list[tuple[str, float]] = []
+    best = None
+    for prec in _precisions(precision, problem.n_modes, degree):
+        label = "float64" if prec == "float64" else f"arb{prec}"
+        try:
+            series = _plan_series(prec, family, problem)
+        except InsufficientPrecision:
+            attempts.append((label, float("inf")))
+            continue
+        control = _first(series)
+        sim = simulate(model, control, xa, (ta, tb))
+        err = float(np.linalg.norm(sim.x_final - xb))
+        rel = err / scale
+        attempts.append((label, rel))
+        if best is None or rel < best[0]:
+            best = (rel, err, prec, label, series, float(sim.error_estimate))
+        if rel <= rtol:
+            break
+        previous = [e for p, e in attempts[:-1] if p != "float64" and np.isfinite(e)]
+        if prec != "float64" and previous and rel > 0.5 * min(previous):
+            break  # more bits no longer help: the limit is elsewhere (simulator, float64 output)
+    if best is None:
+        raise PrecisionError(
+            f"no plan could be formed within {MAX_BITS} bits for {problem.n_modes} modes; "
+            "use fewer modes",
+            None,
+            rtol,
+        )
+    rel, err, prec, label, series, sim_err = best
+    if rel > rtol:
+        raise PrecisionError(
+            f"the verified terminal error {rel:.2e} (relative, best at {label}) does not meet "
+            f"rtol={rtol:.1e}; tried {', '.join(f'{p}: {e:.1e}' for p, e in attempts)}. "
+            "Use fewer modes, a longer maneuver, or a looser rtol (the simulator that "
+            f"verifies the plan is itself accurate to about {sim_err / scale:.0e}).",
+            rel,
+            rtol,
+        )
+    verification = Verification(
+        terminal_error=rel,
+        absolute_error=err,
+        scale=scale,
+        simulator_error=sim_err,
+        precision=label,
+        rtol=rtol,
+        attempts=tuple(attempts),
+    )
+    return Maneuver(
+        model=model,
+        x0=xa,
+        x1=xb,
+        t0=ta,
+        t1=tb,
+        trajectory=family,
+        verification=verification,
+        plan_time=time.perf_counter() - start,
+        _control=series,
+        _problem=problem,
+        _precision=prec,
+    )
+
+
+def _first(series: ModalSeries):
+    def control(t):
+        return series(t)[0]
+
+    return control
+
+
+def rest_to_rest(
+    model: HubBeam, angle: float, duration: float, t0: float = 0.0, **kwargs
+) -> Maneuver:
+    """Slew the hub by ``angle`` [rad] in ``duration`` [s], beam at rest at both ends.
+
+    Starts from ``theta = 0`` at ``t0``. Keyword arguments go to :func:`steer`.
+    """
+    if not isinstance(model, HubBeam):
+        raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
+    a = val.real_float("angle", angle)
+    d = val.positive_float("duration", duration)
+    ta = val.real_float("t0", t0)
+    x0 = np.zeros(model.n_states)
+    x1 = np.zeros(model.n_states)
+    x1[0] = a
+    return steer(model, x0, x1, ta, ta + d, **kwargs)

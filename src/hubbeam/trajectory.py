@@ -1,0 +1,220 @@
+"""Families of flat-output trajectories: the pluggable part of a steering plan.
+
+A family turns boundary data into the normalized flat output ``Y`` and, through the
+factored operators of :mod:`hubbeam.flat`, into float64 series for the control, the state
+and ``Y`` itself. Its interface is three methods (``degree``, ``control``, ``state``) and a
+``name``; :func:`hubbeam.steer` works with any object that has them, so smooth (Gevrey)
+transitions can be added without touching it.
+
+- :class:`MinimalPolynomial` is the paper's choice (Theorem 2): the unique polynomial of
+  degree ``4N + 3`` with the ``4N + 4`` endpoint values ``y^(k)(t_i) = (Phi x_i)_k``, in the
+  Bernstein basis with exact endpoint control points. Exact for any data, but for a
+  vibrating start or end its control is absurdly large (it grows like ``omega_N^(2N)``).
+- :class:`FreeMotionBlend` blends the flat outputs of the free motions through ``x0`` and
+  ``x1``: ``Y = Y_a + s(tau) (Y_b - Y_a)`` with a rest-to-rest transition ``s``. The control
+  scales with the physical state. For rest-to-rest data both families coincide.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import flat
+from .flat import ModalSeries
+from .precision import InsufficientPrecision
+
+__all__ = ["FreeMotionBlend", "MinimalPolynomial", "Problem", "free_motion"]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Two-point boundary data for the model: reach ``x1`` at ``t1`` from ``x0`` at ``t0``."""
+
+    omega: np.ndarray
+    b: np.ndarray
+    x0: np.ndarray
+    x1: np.ndarray
+    t0: float
+    t1: float
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.omega.size)
+
+    @property
+    def T(self) -> float:
+        return self.t1 - self.t0
+
+    @property
+    def is_rest_to_rest(self) -> bool:
+        return bool(np.all(self.x0[1:] == 0.0) and np.all(self.x1[1:] == 0.0))
+
+
+def free_motion(omega: np.ndarray, x0: np.ndarray, t0: float, t: np.ndarray) -> np.ndarray:
+    """``exp(A (t - t0)) x0``: the hub coasts, each mode rotates in its ``(xi, eta)`` plane."""
+    t = np.asarray(t, dtype=float)
+    dt = t - t0
+    out = np.empty((x0.size,) + t.shape)
+    out[0] = x0[0] + x0[1] * dt
+    out[1] = x0[1]
+    phase = np.multiply.outer(omega, dt)
+    c, s = np.cos(phase), np.sin(phase)
+    xi, eta = x0[2::2], x0[3::2]
+    shape = (-1,) + (1,) * dt.ndim
+    out[2::2] = xi.reshape(shape) * c + eta.reshape(shape) * s
+    out[3::2] = eta.reshape(shape) * c - xi.reshape(shape) * s
+    return out
+
+
+def _series(be, problem: Problem, rigid: list, modal: dict[int, list] | None) -> ModalSeries:
+    """Float64 series from backend polynomials (``modal[j]`` already excludes ``E_j``)."""
+    r = be.chebyshev(rigid)
+    if not modal:
+        return ModalSeries(problem.t0, problem.t1, r)
+    m, k = r.shape
+    g = np.zeros((m, problem.n_modes, k), dtype=complex)
+    for j, polys in modal.items():
+        g[:, j, :] = be.chebyshev(polys) * _mode_weights(problem)[j]
+    return ModalSeries(problem.t0, problem.t1, r, g, problem.omega)
+
+
+def _mode_weights(problem: Problem) -> np.ndarray:
+    """``E_j``: ``xi_j^b(t) - xi_j^a(t) = Re[E_j e^{i w_j (t - t0)}]``."""
+    w, T = problem.omega, problem.T
+    z0 = problem.x0[2::2] - 1j * problem.x0[3::2]
+    z1 = problem.x1[2::2] - 1j * problem.x1[3::2]
+    return z1 * np.exp(-1j * w * T) - z0
+
+
+@dataclass(frozen=True)
+class MinimalPolynomial:
+    """The paper's flat output: the polynomial of least degree ``4N + 3`` (Theorem 2)."""
+
+    name = "minimal-polynomial"
+
+    def degree(self, n_modes: int) -> int:
+        return 4 * n_modes + 3
+
+    def _poly(self, be, problem: Problem, sc):
+        n = problem.n_modes
+        if problem.is_rest_to_rest:  # the Hermite data reduce to theta0 + (theta1 - theta0) s
+            s = be.transition(2 * n + 2)
+            th0, th1 = problem.x0[0], problem.x1[0]
+            return s * be.real(th1 - th0) + be.real(th0)
+        d0 = _endpoint_derivatives(be, problem, sc, problem.x0)
+        d1 = _endpoint_derivatives(be, problem, sc, problem.x1)
+        return be.hermite(d0, d1, self.degree(n))
+
+    def control(self, be, problem: Problem) -> ModalSeries:
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        p = self._poly(be, problem, sc)
+        return _series(be, problem, [flat.rigid_control(be, sc, p)], None)
+
+    def state(self, be, problem: Problem) -> tuple[ModalSeries, bool]:
+        """Series of the state; the flag says whether the free motion must be added."""
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        p = self._poly(be, problem, sc)
+        return _series(be, problem, flat.rigid_state(be, sc, p), None), False
+
+    def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        p = self._poly(be, problem, sc)
+        return _series(be, problem, [flat.rigid_flat(be, sc, p, derivative)], None), False
+
+
+def _endpoint_derivatives(be, problem: Problem, sc, x: np.ndarray) -> list:
+    """``T^k Y^(k)`` at a boundary state, ``k = 0..2N+1`` (normalized, backend scalars).
+
+    ``Y^(2m) = [m = 0] xi_0 + sum_j chat_j (-w_j^2)^m xi_j`` and
+    ``Y^(2m+1) = [m = 0] eta_0 + sum_j chat_j w_j (-w_j^2)^m eta_j`` (the corrected (3.12)).
+    """
+    n = problem.n_modes
+    chat = _chat(be, sc)
+    xi = [be.real(v) for v in x[2::2]]
+    eta = [be.real(v) for v in x[3::2]]
+    moving = [j for j in range(n) if x[2 + 2 * j] != 0 or x[3 + 2 * j] != 0]
+    out = []
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            for k in range(2 * n + 2):
+                m, odd = divmod(k, 2)
+                acc = be.real(x[1] if odd else x[0]) if m == 0 else be.real(0.0)
+                for j in moving:
+                    w2 = sc.omega[j] * sc.omega[j]
+                    term = chat[j] * (-w2) ** m * (sc.omega[j] * eta[j] if odd else xi[j])
+                    acc = acc + term
+                out.append(acc * sc.T**k)
+    except (OverflowError, FloatingPointError, ZeroDivisionError) as exc:
+        raise InsufficientPrecision(f"endpoint data of the flat output: {exc}") from None
+    if be.name == "float64" and not np.all(np.isfinite(np.asarray(out, dtype=float))):
+        raise InsufficientPrecision("endpoint derivatives of the flat output overflow float64")
+    return out
+
+
+def _chat(be, sc) -> list:
+    """``chat_j = c_j / c0`` as backend scalars (may under/overflow in float64)."""
+    out = []
+    n = len(sc.omega)
+    for j in range(n):
+        w2 = sc.omega[j] * sc.omega[j]
+        acc = -1 / (sc.omega[j] * sc.b[j])
+        for i in range(n):
+            if i != j:
+                wi2 = sc.omega[i] * sc.omega[i]
+                acc = acc * (wi2 / (wi2 - w2))
+        out.append(acc)
+    return out
+
+
+@dataclass(frozen=True)
+class FreeMotionBlend:
+    """``Y = Y_a + s(tau) (Y_b - Y_a)``: the free motions through ``x0`` and ``x1``, blended.
+
+    ``Y_a`` is the flat output of the free motion from ``x0`` at ``t0``, ``Y_b`` that of the
+    free motion arriving at ``x1`` at ``t1``; ``s`` is the minimal polynomial rest-to-rest
+    transition ``I_tau(2N+2, 2N+2)`` (all derivatives ``1..2N+1`` vanish at both ends). Then
+    ``Y`` has exactly the required endpoint derivatives and, as ``P(D) Y_a = 0``,
+    ``v = P(D)[s (Y_b - Y_a)]``, evaluated per mode with the shifted normalized operators.
+    """
+
+    name = "free-motion-blend"
+
+    def degree(self, n_modes: int) -> int:
+        return 4 * n_modes + 4
+
+    def _parts(self, be, problem: Problem):
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        n = problem.n_modes
+        s = be.transition(2 * n + 2)
+        x0, x1, T = problem.x0, problem.x1, problem.T
+        r0 = x1[0] - x1[1] * T - x0[0]
+        r1 = (x1[1] - x0[1]) * T
+        sr = be.mul_linear(s, be.real(r0), be.real(r1))
+        s_modal = be.complex_poly(be.fit(s))
+        e = _mode_weights(problem)
+        active = [j for j in range(n) if e[j] != 0]
+        return sc, sr, s_modal, active
+
+    def control(self, be, problem: Problem) -> ModalSeries:
+        sc, sr, s, active = self._parts(be, problem)
+        modal = {j: [flat.modal_control(be, sc, j, s)] for j in active}
+        return _series(be, problem, [flat.rigid_control(be, sc, sr)], modal)
+
+    def state(self, be, problem: Problem) -> tuple[ModalSeries, bool]:
+        sc, sr, s, active = self._parts(be, problem)
+        modal = {j: flat.modal_state(be, sc, j, s) for j in active}
+        return _series(be, problem, flat.rigid_state(be, sc, sr), modal), True
+
+    def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
+        sc, sr, s, active = self._parts(be, problem)
+        chat = np.array([complex(be.to_float(c)) for c in _chat(be, sc)])
+        rigid = [flat.rigid_flat(be, sc, sr, derivative)]
+        modal = {j: [flat.modal_flat(be, sc, j, s, derivative) * chat[j]] for j in active}
+        return _series(be, problem, rigid, modal), True
+
+
+def default_family(problem: Problem):
+    """The paper's polynomial for rest-to-rest data, the free-motion blend otherwise."""
+    return MinimalPolynomial() if problem.is_rest_to_rest else FreeMotionBlend()
