@@ -2,9 +2,33 @@
 
 An implementation of A. L. Zuev, "Control of elastic vibrations using the canonical form",
 with the paper's errata corrected, extended to hundreds of modes.
+
+The public API lives here; the modules behind it may move.
 """
 
 from .beam import Beam, Modes, lab_arm
+from .bernstein import Bernstein
+from .errors import PrecisionError, UncontrollableError
+from .model import HubBeam
+from .simulate import Simulation, simulate
+from .steer import Maneuver, Verification, rest_to_rest, steer
+from .trajectory import FreeMotionBlend, MinimalPolynomial
 
-__all__ = ["Beam", "Modes", "lab_arm"]
+__all__ = [
+    "Beam",
+    "Bernstein",
+    "FreeMotionBlend",
+    "HubBeam",
+    "Maneuver",
+    "MinimalPolynomial",
+    "Modes",
+    "PrecisionError",
+    "Simulation",
+    "UncontrollableError",
+    "Verification",
+    "lab_arm",
+    "rest_to_rest",
+    "simulate",
+    "steer",
+]
 __version__ = "0.1.0"

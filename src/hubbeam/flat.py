@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -231,11 +232,25 @@ class ModalSeries:
     modal: np.ndarray | None = None
     omega: np.ndarray | None = None
 
+    @cached_property
+    def _modal_re(self) -> np.ndarray:
+        m = self.modal.shape[0]
+        return np.ascontiguousarray(self.modal.real.reshape(m, -1))
+
+    @cached_property
+    def _modal_im(self) -> np.ndarray:
+        m = self.modal.shape[0]
+        return np.ascontiguousarray(self.modal.imag.reshape(m, -1))
+
     def __call__(self, t: object) -> np.ndarray:
         """Values, shape ``(K,) + t.shape``."""
         t = np.asarray(t, dtype=float)
         flat = t.ravel()
         m, k = self.rigid.shape
+        if self.modal is None or not self.modal.shape[1]:
+            x = 2.0 * (flat - self.t0) / (self.t1 - self.t0) - 1.0
+            vals = np.polynomial.chebyshev.chebval(np.clip(x, -1.0, 1.0), self.rigid)
+            return np.asarray(vals).reshape((k,) + t.shape)
         out = np.empty((k, flat.size))
         chunk = 4096
         for a in range(0, flat.size, chunk):
@@ -245,8 +260,10 @@ class ModalSeries:
             val = vand @ self.rigid
             if self.modal is not None and self.modal.shape[1]:
                 n = self.modal.shape[1]
-                g = (vand @ self.modal.reshape(m, n * k)).reshape(tt.size, n, k)
-                phase = np.exp(1j * np.outer(tt - self.t0, self.omega))
-                val = val + np.einsum("mn,mnk->mk", phase, g).real
+                g_re = (vand @ self._modal_re).reshape(tt.size, n, k)
+                g_im = (vand @ self._modal_im).reshape(tt.size, n, k)
+                phase = np.outer(tt - self.t0, self.omega)
+                val = val + np.einsum("mn,mnk->mk", np.cos(phase), g_re)
+                val = val - np.einsum("mn,mnk->mk", np.sin(phase), g_im)
             out[:, a : a + chunk] = val.T
         return out.reshape((k,) + t.shape)
