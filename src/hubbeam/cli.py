@@ -1,16 +1,408 @@
-"""The ``hubbeam`` command line."""
+"""The ``hubbeam`` command line: plan, verify and plot maneuvers of a flexible arm.
+
+Commands
+--------
+``hubbeam slew``   rest-to-rest slew of the hub (default: the lab arm, 90 degrees in 2 s)
+``hubbeam steer``  steer between two states given as JSON files
+``hubbeam modes``  the modal table of a beam
+
+Exit codes: 0 success, 1 the requested accuracy was not reached, 2 bad usage or input.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, TextIO
 
-from .beam import lab_arm
+import numpy as np
+
+from . import __version__
+from .beam import Beam, lab_arm
+from .beamfile import BeamFileError, beam_to_toml, load_beam
+from .errors import PrecisionError
+from .io import (
+    InputFileError,
+    OutputExistsError,
+    atomic_write_text,
+    check_output_directory,
+    maneuver_document,
+    output_directory,
+    read_state,
+    sample_maneuver,
+    write_json,
+    write_trajectory,
+)
+from .model import HubBeam
+
+__all__ = ["build_parser", "main"]
+
+#: Figures written by ``slew`` and ``steer``: file name -> what it shows.
+FIGURES = {
+    "hub": "hub.png",
+    "control": "control.png",
+    "tip": "tip.png",
+    "shapes": "shapes.png",
+}
+ANIMATION = "beam.gif"
+SNAPSHOTS = 9
+ANIMATION_FRAMES = 60
 
 
-def _modes(args: argparse.Namespace) -> int:
-    beam = lab_arm()
+class UsageError(ValueError):
+    """Bad command-line input found after parsing (exit code 2)."""
+
+
+# -- progress -----------------------------------------------------------------------------
+
+
+class Progress:
+    """A one-line progress bar on a terminal; silent when ``stream`` is not a TTY.
+
+    Parameters
+    ----------
+    stream : file
+        Where to draw (stderr).
+    enabled : bool, optional
+        Default: ``stream.isatty()``.
+    """
+
+    width = 28
+
+    def __init__(self, stream: TextIO, enabled: bool | None = None) -> None:
+        self.stream = stream
+        self.enabled = _isatty(stream) if enabled is None else enabled
+        self._shown = False
+
+    def __call__(self, fraction: float, label: str) -> None:
+        """Show ``label`` with the bar filled to ``fraction`` (0..1)."""
+        if not self.enabled:
+            return
+        f = min(max(fraction, 0.0), 1.0)
+        n = round(f * self.width)
+        bar = "#" * n + "-" * (self.width - n)
+        self.stream.write(f"\r[{bar}] {100 * f:3.0f}% {label:<40.40}")
+        self.stream.flush()
+        self._shown = True
+
+    def clear(self) -> None:
+        """Erase the bar (before printing the summary or an error)."""
+        if self.enabled and self._shown:
+            self.stream.write("\r" + " " * (self.width + 48) + "\r")
+            self.stream.flush()
+            self._shown = False
+
+
+def _isatty(stream: TextIO) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
+
+
+# -- argument types -----------------------------------------------------------------------
+
+
+def _finite(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return x
+
+
+def _positive(text: str) -> float:
+    x = _finite(text)
+    if x <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+    return x
+
+
+def _count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
+    return n
+
+
+# -- the parser ---------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``hubbeam`` (all subcommands)."""
+    parser = argparse.ArgumentParser(
+        prog="hubbeam",
+        description="Exact steering of a rotating hub with an elastic beam: plan a maneuver, "
+        "verify it by an independent simulation, write numbers, files and figures.",
+        epilog="Exit codes: 0 success, 1 accuracy not reached, 2 bad usage or input. "
+        "See docs/cli.md.",
+    )
+    parser.add_argument("--version", action="version", version=f"hubbeam {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser(
+        "slew",
+        help="rest-to-rest slew of the hub",
+        description="Plan a rest-to-rest slew of the hub by --angle in --time seconds, verify it "
+        "by simulation and write maneuver.json, trajectory.csv and figures to --out.",
+    )
+    p.add_argument("--angle", type=_finite, default=90.0, help="slew angle [deg] (default 90)")
+    p.add_argument("--time", type=_positive, default=2.0, help="duration [s] (default 2)")
+    _common(p)
+    p.set_defaults(func=_slew)
+
+    p = sub.add_parser(
+        "steer",
+        help="steer between two states given as JSON files",
+        description="Steer the hub and beam from the state in --from at --t0 to the state in "
+        "--to at --t1 (or --t0 + --time). A state file is a JSON object with 'angle' [rad] or "
+        "'angle_deg', 'rate' [rad/s] or 'rate_deg', and either modal amplitudes 'q', 'qdot' "
+        "or a sampled 'profile' {positions, deflection, rate}; see docs/cli.md and examples/.",
+    )
+    p.add_argument(
+        "--from", dest="start", required=True, metavar="STATE.json", help="start state (JSON)"
+    )
+    p.add_argument(
+        "--to", dest="end", required=True, metavar="STATE.json", help="target state (JSON)"
+    )
+    p.add_argument("--t0", type=_finite, default=0.0, help="start time [s] (default 0)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--time", type=_positive, help="duration [s] (default 2)")
+    g.add_argument("--t1", type=_finite, help="end time [s], instead of --time")
+    _common(p, "-steer")
+    p.set_defaults(func=_steer)
+
+    p = sub.add_parser(
+        "modes",
+        help="print the modal table of a beam",
+        description="Print j, the root B_j of cos B cosh B = -1, the natural frequency omega_j "
+        "in rad/s and Hz, and the coupling b_j of the first N clamped-free modes.",
+    )
+    p.add_argument("--beam", metavar="FILE.toml", help="beam file (default: the lab arm)")
+    p.add_argument("-n", type=_count, default=6, metavar="N", help="number of modes (default 6)")
+    p.set_defaults(func=_modes)
+    return parser
+
+
+def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
+    p.add_argument(
+        "--modes",
+        type=_count,
+        default=4,
+        metavar="N",
+        help="number of beam modes in the model (default 4)",
+    )
+    p.add_argument("--beam", metavar="FILE.toml", help="beam file (default: the built-in lab arm)")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help=f"output directory (default ./hubbeam-out/<beam name>{suffix})",
+    )
+    p.add_argument("--force", action="store_true", help="replace DIR if it exists")
+    p.add_argument(
+        "--animate", action="store_true", help=f"also write {ANIMATION}, an animation of the beam"
+    )
+
+
+# -- commands -----------------------------------------------------------------------------
+
+
+def _beam(path: str | None) -> Beam:
+    return lab_arm() if path is None else load_beam(path)
+
+
+def _model(beam: Beam, n_modes: int) -> HubBeam:
+    if beam.hub_inertia is None:  # pragma: no cover - beam files always have one
+        raise UsageError(f"beam {beam.name!r} has no hub_inertia; torques need it")
+    return HubBeam(beam, n_modes)
+
+
+def _out_dir(args: argparse.Namespace, beam: Beam, suffix: str = "") -> Path:
+    return Path(args.out) if args.out else Path("hubbeam-out") / f"{beam.name}{suffix}"
+
+
+def _slew(args: argparse.Namespace, progress: Progress) -> int:
+    from .steer import rest_to_rest
+
+    beam = _beam(args.beam)
+    out = _out_dir(args, beam)
+    check_output_directory(out, args.force)
+    model = _model(beam, args.modes)
+    progress(0.02, f"planning ({args.modes} modes)")
+    maneuver = rest_to_rest(model, math.radians(args.angle), args.time)
+    inputs = {
+        "angle_deg": args.angle,
+        "angle": math.radians(args.angle),
+        "time": args.time,
+        "modes": args.modes,
+        "beam_file": args.beam,
+    }
+    headline = f"{beam.name}: slew by {args.angle:g} deg in {args.time:g} s, {args.modes} modes"
+    return _finish("slew", maneuver, inputs, out, args, headline, progress)
+
+
+def _steer(args: argparse.Namespace, progress: Progress) -> int:
+    from .steer import steer
+
+    beam = _beam(args.beam)
+    out = _out_dir(args, beam, "-steer")
+    check_output_directory(out, args.force)
+    model = _model(beam, args.modes)
+    x0 = read_state(args.start, model)
+    x1 = read_state(args.end, model)
+    t0 = args.t0
+    t1 = args.t1 if args.t1 is not None else t0 + (2.0 if args.time is None else args.time)
+    if not t1 > t0:
+        raise UsageError(f"--t1 ({t1:g}) must be later than --t0 ({t0:g})")
+    progress(0.02, f"planning ({args.modes} modes)")
+    maneuver = steer(model, x0, x1, t0, t1)
+    inputs = {
+        "from": args.start,
+        "to": args.end,
+        "t0": t0,
+        "t1": t1,
+        "modes": args.modes,
+        "beam_file": args.beam,
+    }
+    headline = (
+        f"{beam.name}: steer {args.start} -> {args.end} on [{t0:g}, {t1:g}] s, {args.modes} modes"
+    )
+    return _finish("steer", maneuver, inputs, out, args, headline, progress)
+
+
+def _finish(
+    command: str,
+    maneuver: Any,
+    inputs: dict[str, Any],
+    out: Path,
+    args: argparse.Namespace,
+    headline: str,
+    progress: Progress,
+) -> int:
+    animate = args.animate
+    progress(0.4, "sampling the maneuver")
+    samples = sample_maneuver(maneuver)
+    files: dict[str, Any] = {
+        "trajectory": "trajectory.csv",
+        "beam": "beam.toml",
+        "figures": dict(FIGURES),
+        "animation": ANIMATION if animate else None,
+    }
+    doc = maneuver_document(
+        maneuver, samples, command=command, inputs=inputs, files=files, version=__version__
+    )
+    with output_directory(out, force=args.force) as tmp:
+        progress(0.5, "writing trajectory.csv")
+        write_trajectory(tmp / "trajectory.csv", samples)
+        atomic_write_text(tmp / "beam.toml", beam_to_toml(maneuver.model.beam))
+        write_figures(tmp, maneuver, samples, progress, animate)
+        write_json(tmp / "maneuver.json", doc)
+    progress.clear()
+    print(summary(doc, headline, out))
+    return 0
+
+
+def write_figures(
+    out: Path,
+    maneuver: Any,
+    samples: Any,
+    progress: Callable[[float, str], None],
+    animate: bool,
+) -> None:
+    """Write the PNG figures (and the GIF with ``animate``) of a maneuver into ``out``."""
+    from . import plot
+
+    beam = maneuver.model.beam
+    title = f"{beam.name}, {maneuver.model.n_modes} modes"
+    progress(0.6, "figures")
+    s = samples
+    plot.save_figure(
+        plot.hub_figure(s.t, s.theta, s.theta_dot, title=f"Hub angle and rate: {title}"),
+        out / FIGURES["hub"],
+    )
+    plot.save_figure(
+        plot.control_figure(s.t, s.v, s.torque, title=f"Control and hub torque: {title}"),
+        out / FIGURES["control"],
+    )
+    plot.save_figure(
+        plot.tip_figure(
+            s.t, s.tip_deflection, s.root_moment, title=f"Tip deflection and root moment: {title}"
+        ),
+        out / FIGURES["tip"],
+    )
+    positions = np.linspace(0.0, beam.length, 121)
+    times = np.linspace(maneuver.t0, maneuver.t1, SNAPSHOTS)
+    plot.save_figure(
+        plot.shapes_figure(
+            positions,
+            times,
+            _deflections(maneuver, times, positions),
+            title=f"Beam shape in the rotating hub frame: {title}",
+        ),
+        out / FIGURES["shapes"],
+    )
+    if not animate:
+        return
+    times = np.linspace(maneuver.t0, maneuver.t1, ANIMATION_FRAMES)
+    theta = maneuver.model.physical(np.asarray(maneuver.state(times)))[0]
+
+    def tick(i: int, n: int) -> None:
+        progress(0.7 + 0.3 * (i + 1) / n, f"animation frame {i + 1}/{n}")
+
+    plot.save_animation(
+        out / ANIMATION,
+        times,
+        theta,
+        positions,
+        _deflections(maneuver, times, positions),
+        offset=beam.offset,
+        title=title,
+        progress=tick,
+    )
+
+
+def _deflections(maneuver: Any, times: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    return maneuver.model.deflection(np.asarray(maneuver.state(times)), positions)
+
+
+def summary(doc: dict[str, Any], headline: str, out: Path) -> str:
+    """The short report printed after ``slew`` and ``steer`` (from ``maneuver.json``)."""
+    r, ver = doc["results"], doc["verification"]
+    hz = doc["modal"]["frequency_hz"]
+    freqs = " ".join(f"{f:.4g}" for f in hz[:8]) + (" ..." if len(hz) > 8 else "")
+    figs = [*doc["files"]["figures"].values()]
+    if doc["files"]["animation"]:
+        figs.append(doc["files"]["animation"])
+    lines = [
+        headline,
+        f"  modal frequencies     {freqs} Hz",
+        f"  peak hub torque       {r['peak_torque']:.4g} N m",
+        f"  peak root moment      {r['peak_root_moment']:.4g} N m",
+        f"  peak tip deflection   {1e3 * r['peak_tip_deflection']:.4g} mm",
+        f"  control energy        {r['control_energy']:.4g} rad^2/s^3 (integral of v^2)",
+        f"  terminal error        {ver['terminal_error']:.2e} relative, verified by simulation "
+        f"(rtol {ver['rtol']:.0e})",
+        f"  precision             {ver['precision']}",
+        f"  wrote {out}/: maneuver.json trajectory.csv beam.toml {' '.join(figs)}",
+    ]
+    return "\n".join(lines)
+
+
+def _modes(args: argparse.Namespace, progress: Progress) -> int:
+    beam = _beam(args.beam)
     m = beam.modes(args.n)
+    print(
+        f"# {beam.name}: length {beam.length:g} m, EI {beam.EI:.4g} N m^2, "
+        f"rho {beam.rho:.4g} kg/m, offset {beam.offset:g} m"
+    )
     print(f"{'j':>4} {'B_j':>20} {'omega_j [rad/s]':>18} {'f_j [Hz]':>14} {'b_j':>14}")
     for j in range(m.n):
         print(
@@ -20,14 +412,40 @@ def _modes(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="hubbeam", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("modes", help="print the modal table of a beam")
-    p.add_argument("-n", type=int, default=6, help="number of modes (default 6)")
-    p.set_defaults(func=_modes)
+# -- entry point --------------------------------------------------------------------------
+
+
+def _error(message: str) -> None:
+    print(f"hubbeam: error: {message}", file=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``hubbeam`` with ``argv`` (default ``sys.argv[1:]``); return the exit code."""
+    parser = build_parser()
     args = parser.parse_args(argv)
-    return args.func(args)
+    progress = Progress(sys.stderr)
+    try:
+        return args.func(args, progress)
+    except PrecisionError as exc:
+        progress.clear()
+        _error(str(exc))
+        return 1
+    except (BeamFileError, InputFileError, OutputExistsError, UsageError) as exc:
+        progress.clear()
+        _error(str(exc))
+        return 2
+    except ValueError as exc:  # invalid data found by the library (it names the argument)
+        progress.clear()
+        _error(str(exc))
+        return 2
+    except OSError as exc:
+        progress.clear()
+        _error(f"{exc.filename or ''}: {exc.strerror or exc}")
+        return 2
+    except KeyboardInterrupt:
+        progress.clear()
+        _error("interrupted")
+        return 130
 
 
 if __name__ == "__main__":

@@ -39,6 +39,7 @@ __all__ = [
     "Samples",
     "atomic_path",
     "atomic_write_text",
+    "check_output_directory",
     "maneuver_document",
     "output_directory",
     "read_maneuver",
@@ -46,6 +47,7 @@ __all__ = [
     "read_trajectory",
     "sample_count",
     "sample_maneuver",
+    "trajectory_columns",
     "write_json",
     "write_trajectory",
 ]
@@ -133,13 +135,13 @@ def output_directory(path: str | Path, *, force: bool = False) -> Iterator[Path]
         If ``path`` exists and ``force`` is false, or ``path`` is not a directory.
     """
     target = Path(path)
-    _check_target(target, force)
+    check_output_directory(target, force)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
     tmp.mkdir()
     try:
         yield tmp
-        _check_target(target, force)
+        check_output_directory(target, force)
         if target.exists():
             old = target.with_name(f".{target.name}.old-{secrets.token_hex(4)}")
             os.replace(target, old)
@@ -152,7 +154,12 @@ def output_directory(path: str | Path, *, force: bool = False) -> Iterator[Path]
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _check_target(target: Path, force: bool) -> None:
+def check_output_directory(path: str | Path, force: bool = False) -> None:
+    """Raise :class:`OutputExistsError` unless ``path`` may be written as an output directory.
+
+    It may if it does not exist, or if it is a directory and ``force`` is true.
+    """
+    target = Path(path)
     if target.exists() and not target.is_dir():
         raise OutputExistsError(f"{target} exists and is not a directory")
     if target.exists() and not force:
@@ -192,19 +199,8 @@ class Samples:
 
     @property
     def columns(self) -> list[str]:
-        """CSV column names."""
-        n = self.q.shape[0]
-        return [
-            "t",
-            "v",
-            "torque",
-            "theta",
-            "theta_dot",
-            "tip_deflection",
-            "root_moment",
-            *(f"q_{j}" for j in range(1, n + 1)),
-            *(f"qdot_{j}" for j in range(1, n + 1)),
-        ]
+        """CSV column names (:func:`trajectory_columns`)."""
+        return trajectory_columns(self.q.shape[0])
 
     def table(self) -> np.ndarray:
         """All columns as an array of shape ``(M, 7 + 2N)``."""
@@ -213,7 +209,17 @@ class Samples:
         return np.column_stack([*scalars, *rest, self.q.T, self.qdot.T])
 
 
-def sample_count(duration: float, highest_frequency_hz: float, per_period: int = 40) -> int:
+def trajectory_columns(n_modes: int) -> list[str]:
+    """Column names of ``trajectory.csv`` for a model with ``n_modes`` modes."""
+    modal = [f"q_{j}" for j in range(1, n_modes + 1)]
+    rates = [f"qdot_{j}" for j in range(1, n_modes + 1)]
+    return [*_SCALAR_COLUMNS, *modal, *rates]
+
+
+_SCALAR_COLUMNS = ("t", "v", "torque", "theta", "theta_dot", "tip_deflection", "root_moment")
+
+
+def sample_count(duration: float, highest_frequency_hz: float, per_period: int = 32) -> int:
     """Number of samples resolving the highest mode with ``per_period`` points per period.
 
     At least 1001 and at most 200001 (then the highest mode is under-resolved in the file,
@@ -231,7 +237,7 @@ def sample_maneuver(maneuver: Any, n: int | None = None) -> Samples:
     maneuver : hubbeam.steer.Maneuver
         A planned maneuver on a model built from a :class:`Beam` with a hub inertia.
     n : int, optional
-        Number of samples; default :func:`sample_count` (40 per period of the highest mode).
+        Number of samples; default :func:`sample_count` (32 per period of the highest mode).
 
     Returns
     -------
@@ -286,9 +292,8 @@ def read_trajectory(path: str | Path) -> Samples:
             data = np.loadtxt(fh, delimiter=",", ndmin=2)
     except (OSError, ValueError) as exc:
         raise InputFileError(f"{p}: cannot read trajectory: {exc}") from None
-    n = (len(header) - 7) // 2
-    expected = Samples(*(np.zeros(1),) * 7, np.zeros((n, 1)), np.zeros((n, 1))).columns
-    if header != expected or data.shape[1] != len(header):
+    n = max((len(header) - 7) // 2, 0)
+    if header != trajectory_columns(n) or data.shape[1] != len(header):
         raise InputFileError(f"{p}: not a hubbeam trajectory (columns {header[:8]}...)")
     c = data.T
     return Samples(*c[:7], q=c[7 : 7 + n], qdot=c[7 + n :])
@@ -357,13 +362,25 @@ def results_document(maneuver: Any, samples: Samples) -> dict[str, Any]:
 def verification_document(maneuver: Any) -> dict[str, Any]:
     """The ``verification`` block, from ``maneuver.verification``."""
     ver = maneuver.verification
-    return {
+    out: dict[str, Any] = {
         "terminal_error": float(ver.terminal_error),
         "absolute_error": float(ver.absolute_error),
         "precision": str(ver.precision),
         "rtol": float(ver.rtol),
-        "method": "independent simulation of (2.1) under the planned control (hubbeam.simulate)",
     }
+    for key in ("scale", "simulator_error"):
+        if hasattr(ver, key):
+            out[key] = float(getattr(ver, key))
+    if hasattr(ver, "attempts"):
+        out["attempts"] = [[str(p), _json_float(e)] for p, e in ver.attempts]
+    out["method"] = "independent simulation of (2.1) under the planned control (hubbeam.simulate)"
+    return out
+
+
+def _json_float(x: float) -> float | None:
+    """``x``, or None where JSON has no number (inf, nan)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
 
 
 def maneuver_document(
@@ -406,7 +423,7 @@ def maneuver_document(
             "t0": float(maneuver.t0),
             "t1": float(maneuver.t1),
             "duration": float(maneuver.t1 - maneuver.t0),
-            "trajectory": None if maneuver.trajectory is None else str(maneuver.trajectory),
+            "trajectory": _family_name(maneuver.trajectory),
             "x0": _floats(maneuver.x0),
             "x1": _floats(maneuver.x1),
             "start": _physical_state(model, maneuver.x0),
@@ -417,6 +434,22 @@ def maneuver_document(
         "files": dict(files),
         "units": dict(UNITS),
     }
+
+
+def _family_name(family: object) -> str | None:
+    if family is None or isinstance(family, str):
+        return family
+    return str(getattr(family, "name", type(family).__name__))
+
+
+def _family(name: str | None) -> object:
+    """The flat-output family of ``hubbeam.trajectory`` called ``name`` (None: the default)."""
+    from . import trajectory
+
+    for obj in vars(trajectory).values():
+        if isinstance(obj, type) and getattr(obj, "name", None) == name:
+            return obj()
+    return None
 
 
 def write_json(path: str | Path, document: Mapping[str, Any]) -> None:
@@ -472,9 +505,10 @@ class ManeuverRecord:
         """
         from .steer import steer
 
-        args: dict[str, Any] = {"rtol": float(self.verification["rtol"])}
-        if self.trajectory is not None:
-            args["trajectory"] = self.trajectory
+        args: dict[str, Any] = {
+            "rtol": float(self.verification["rtol"]),
+            "trajectory": _family(self.trajectory),
+        }
         args.update(kw)
         return steer(self.model, self.x0, self.x1, self.t0, self.t1, **args)
 

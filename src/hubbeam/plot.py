@@ -63,8 +63,8 @@ def hub_figure(
     """Hub angle [deg] (top) and rate [deg/s] (bottom) against time [s]."""
     fig, (a1, a2) = _figure(2, title)
     a1.plot(t, np.degrees(theta), color="C0")
-    a1.axhline(math.degrees(theta[0]), color="0.5", ls=":", lw=1)
-    a1.axhline(math.degrees(theta[-1]), color="0.5", ls="--", lw=1, label="start / target")
+    a1.axhline(math.degrees(theta[0]), color="0.5", ls=":", lw=1, label="start")
+    a1.axhline(math.degrees(theta[-1]), color="0.5", ls="--", lw=1, label="end")
     a1.set_ylabel("hub angle θ [deg]")
     a1.legend(loc="best", fontsize="small")
     a2.plot(t, np.degrees(rate), color="C1")
@@ -110,7 +110,7 @@ def shapes_figure(
     *,
     title: str = "Beam shape in the rotating hub frame",
 ) -> Figure:
-    """Snapshots of the deflection ``w(x, t)`` [mm] along the beam, coloured by time.
+    """Snapshots of the deflection ``w(x, t)`` [mm] along the beam, one curve per time.
 
     Parameters
     ----------
@@ -126,10 +126,9 @@ def shapes_figure(
     cmap = matplotlib.colormaps["viridis"]
     span = float(times[-1] - times[0]) or 1.0
     for tk, wk in zip(times, deflections, strict=True):
-        ax.plot(positions, 1e3 * wk, color=cmap((tk - times[0]) / span), lw=1.5)
-    norm = matplotlib.colors.Normalize(vmin=float(times[0]), vmax=float(times[-1]))
-    sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
-    fig.colorbar(sm, ax=ax, label="time t [s]")
+        color = cmap(0.9 * (tk - times[0]) / span)
+        ax.plot(positions, 1e3 * wk, color=color, lw=1.6, label=f"t = {tk:.3g} s")
+    ax.legend(loc="best", fontsize="small", ncols=3 if len(times) > 6 else 1)
     ax.axhline(0.0, color="0.3", lw=0.8)
     ax.set_xlabel("distance from the clamped end x [m]")
     ax.set_ylabel("deflection w(x, t) [mm]")

@@ -1,0 +1,111 @@
+"""Beam files: both forms, the shipped example, and errors that name the file and the key."""
+
+from __future__ import annotations
+
+import pytest
+
+from hubbeam.beam import Beam, lab_arm
+from hubbeam.beamfile import (
+    BeamFileError,
+    beam_from_mapping,
+    beam_to_toml,
+    example_path,
+    load_beam,
+)
+
+DIRECT = """\
+name = "test-arm"
+length = 0.8
+EI = 12.5
+rho = 0.3
+offset = 0.05
+hub_inertia = 0.02
+"""
+
+
+def write(tmp_path, text, name="arm.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_shipped_example_is_lab_arm():
+    beam = load_beam(example_path())
+    assert beam == lab_arm()
+    assert beam.name == lab_arm().name
+
+
+def test_direct_form(tmp_path):
+    beam = load_beam(write(tmp_path, DIRECT))
+    assert beam == Beam(length=0.8, EI=12.5, rho=0.3, offset=0.05, hub_inertia=0.02)
+    assert beam.name == "test-arm"
+
+
+def test_material_form_matches_from_material():
+    data = dict(length=1.2, E=2e11, density=7800, width=0.03, thickness=0.002, hub_inertia=0.5)
+    beam = beam_from_mapping(data)
+    assert beam == Beam.from_material(**data)
+
+
+def test_defaults_offset_zero_and_name_from_file(tmp_path):
+    text = "length = 1\nEI = 2\nrho = 3\nhub_inertia = 4\n"
+    beam = load_beam(write(tmp_path, text, "my_arm.toml"))
+    assert beam.offset == 0.0
+    assert beam.name == "my_arm"
+
+
+def test_round_trip_through_toml(tmp_path):
+    beam = lab_arm()
+    again = load_beam(write(tmp_path, beam_to_toml(beam)))
+    assert again == beam
+    assert again.EI == beam.EI  # exact, floats are written by repr
+    assert again.name == beam.name
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        (DIRECT.replace("EI = 12.5\n", ""), ["'EI'", "missing"]),
+        (DIRECT.replace("hub_inertia = 0.02\n", ""), ["'hub_inertia'", "missing"]),
+        (DIRECT.replace("rho = 0.3", "rho = -0.3"), ["'rho'", "positive"]),
+        (DIRECT.replace("length = 0.8", "length = 0"), ["'length'", "positive"]),
+        (DIRECT.replace("offset = 0.05", "offset = -1.0"), ["'offset'", "non-negative"]),
+        (DIRECT.replace("EI = 12.5", 'EI = "12.5"'), ["'EI'", "number"]),
+        (DIRECT.replace("EI = 12.5", "EI = true"), ["'EI'", "number"]),
+        (DIRECT.replace("EI = 12.5", "EI = nan"), ["'EI'", "finite"]),
+        (DIRECT + "legnth = 1.0\n", ["unknown key 'legnth'", "did you mean 'length'"]),
+        (DIRECT + "E = 1e9\n", ["cannot be mixed", "EI", "E"]),
+        (DIRECT.replace('"test-arm"', '"a/b"'), ["'name'"]),
+        (DIRECT.replace('"test-arm"', '""'), ["'name'"]),
+        ("length = = 1\n", ["invalid TOML"]),
+        (
+            "length = 1\nE = 1e9\ndensity = 1000\nwidth = 0.01\nhub_inertia = 1\n",
+            ["'thickness'", "material form"],
+        ),
+    ],
+)
+def test_errors_name_the_file_and_the_key(tmp_path, text, words):
+    p = write(tmp_path, text)
+    with pytest.raises(BeamFileError) as info:
+        load_beam(p)
+    msg = str(info.value)
+    assert msg.startswith(str(p))
+    for w in words:
+        assert w in msg
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(BeamFileError, match="not found"):
+        load_beam(tmp_path / "nope.toml")
+
+
+def test_binary_file(tmp_path):
+    p = tmp_path / "bin.toml"
+    p.write_bytes(b"\xff\xfe\x00")
+    with pytest.raises(BeamFileError, match="not a text file"):
+        load_beam(p)
+
+
+def test_beam_to_toml_needs_hub_inertia():
+    with pytest.raises(ValueError, match="hub_inertia"):
+        beam_to_toml(Beam(length=1, EI=1, rho=1))
