@@ -1,0 +1,910 @@
+"""Side by side with what engineers use today, measured by hubbeam's independent simulator.
+
+:func:`compare` plans one rest-to-rest slew of ``angle`` in ``duration`` for an ``N``-mode
+model with every method below, then measures all of them the same way.
+
+Methods
+-------
+``hubbeam``
+    The flat-output plan, :func:`hubbeam.steer.rest_to_rest` (its default family).
+``gramian``
+    The minimum-energy control through the controllability Gramian,
+    :func:`hubbeam.gramian.minimum_energy` (Van Loan ``expm`` in float64, closed-form
+    Gramian in arb where float64 is not accurate enough).
+``zv``, ``zvd``
+    Input shaping (:func:`hubbeam.shaping.shaped_rest_to_rest`): a rigid-body rest-to-rest
+    profile of the same duration convolved with one ZV (ZVD) shaper per planned mode. The
+    maneuver is longer by the shaper length (column ``extension``).
+``python-control``
+    ``control.flatsys.point_to_point`` on ``LinearFlatSystem`` of the same model (output
+    ``theta``, its default polynomial basis), when python-control is importable. Where it
+    raises, the row records the exception (``status = "raised"``); where it returns, its input
+    is simulated like every other and the error it actually reaches is reported.
+
+Measurements (every row, same code)
+-----------------------------------
+``terminal_error``
+    ``|x(t1) - x1| / max(|x0|, |x1|)`` on the ``N``-mode model, simulated.
+``residual_energy``
+    Elastic energy ``sum_j (rho/2)(xi_j^2 + eta_j^2)`` [J] left at ``t1`` on a truth model of
+    ``M`` modes (default 60). The free motion after ``t1`` keeps it forever.
+``residual_tip``
+    ``sup_{t > t1} |w(l, t)|`` of that free motion [m]. Each mode then oscillates with
+    amplitude ``a_j = sqrt(xi_j^2 + eta_j^2) / omega_j``, so
+    ``w(l, t) = sum_j u_j(l) a_j cos(omega_j t + phi_j)`` and, the frequencies being rationally
+    independent, the supremum is exactly ``sum_j |u_j(l)| a_j`` (approached, by Kronecker's
+    theorem, in a long enough window). ``residual_tip_rms = sqrt(sum_j (u_j(l) a_j)^2 / 2)``
+    is the long-time RMS.
+``peak_control``, ``control_energy``
+    ``max |v|`` and ``int v^2 dt`` from the same composite Gauss-Legendre rule for all methods.
+``peak_torque``, ``peak_root_moment``
+    ``max |tau|`` and ``max |M(0, t)|`` [N m] along the truth-model trajectory, sampled at
+    ``samples`` uniform times (``model.torque(v, x)`` and ``model.root_moment(x)`` of the truth
+    model). NaN when the model lacks hub inertia or mode shapes.
+``plan_time``
+    Wall-clock seconds of planning (hubbeam's includes its own verification).
+``sensitivity``
+    ``residual_energy`` when every truth frequency is scaled by ``1 + e`` (couplings kept),
+    for each ``e`` in ``frequency_errors``; ``sensitivity_tip`` likewise for ``residual_tip``.
+    The scaled truth models are simulated together, as one model holding all their modes
+    (the blocks of (2.1) are independent, so this is the same computation, done once).
+
+The command line ``hubbeam compare`` is :func:`compare_main` (or register the sub-command with
+:func:`add_compare_parser`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import _validate as val
+from .beam import Beam, lab_arm
+from .errors import UncontrollableError
+from .gramian import minimum_energy
+from .model import HubBeam
+from .shaping import PROFILES, shaped_rest_to_rest
+from .simulate import simulate
+
+__all__ = [
+    "METHODS",
+    "Comparison",
+    "MethodResult",
+    "add_compare_parser",
+    "compare",
+    "compare_main",
+]
+
+#: The methods of a comparison, in table order.
+METHODS = ("hubbeam", "gramian", "zv", "zvd", "python-control")
+
+_NAN = float("nan")
+
+#: Metrics written to the table, CSV and JSON (besides the sensitivity curves).
+_METRICS = (
+    "duration",
+    "extension",
+    "terminal_error",
+    "residual_energy",
+    "residual_tip",
+    "residual_tip_rms",
+    "peak_control",
+    "control_energy",
+    "peak_torque",
+    "peak_root_moment",
+    "plan_time",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class MethodResult:
+    """One method's measurements (see the module docstring for the definitions).
+
+    Attributes
+    ----------
+    method : str
+        One of :data:`METHODS`.
+    status : str
+        ``"ok"``; ``"raised"`` (the planner raised: ``message`` holds the exception);
+        ``"unavailable"`` (python-control not installed).
+    message : str
+        Exception text or notes (precision, impulse count, python-control's own claim).
+    precision : str
+        Working precision of the plan (``"float64"``, ``"arb-256"``, ...).
+    t0, t1 : float
+        The maneuver's interval [s].
+    duration : float
+        ``t1 - t0`` [s].
+    extension : float
+        ``duration`` minus the requested duration (the shaper length for ZV/ZVD) [s].
+    terminal_error, residual_energy, residual_tip, residual_tip_rms, peak_control,
+    control_energy, peak_torque, peak_root_moment, plan_time : float
+        The measurements (NaN where not applicable).
+    sensitivity, sensitivity_tip : tuple of float
+        Residual energy [J] and tip amplitude [m] for each frequency error.
+    control : callable or None
+        ``v(t)`` (vectorized, zero outside ``[t0, t1]``); not serialized.
+    """
+
+    method: str
+    status: str
+    message: str = ""
+    precision: str = ""
+    t0: float = _NAN
+    t1: float = _NAN
+    duration: float = _NAN
+    extension: float = _NAN
+    terminal_error: float = _NAN
+    residual_energy: float = _NAN
+    residual_tip: float = _NAN
+    residual_tip_rms: float = _NAN
+    peak_control: float = _NAN
+    control_energy: float = _NAN
+    peak_torque: float = _NAN
+    peak_root_moment: float = _NAN
+    plan_time: float = _NAN
+    sensitivity: tuple[float, ...] = ()
+    sensitivity_tip: tuple[float, ...] = ()
+    control: Callable[[np.ndarray], np.ndarray] | None = field(
+        default=None, repr=False, compare=False
+    )
+
+    @property
+    def ok(self) -> bool:
+        """Whether the method produced a control that was measured."""
+        return self.status == "ok"
+
+    def to_dict(self) -> dict:
+        """The measurements as a JSON-ready dict (non-finite numbers become ``None``)."""
+        d = asdict(self)
+        d.pop("control")
+        return _jsonable(d)
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """The result of :func:`compare`: one row per method.
+
+    Attributes
+    ----------
+    beam : str
+        Name of the beam.
+    angle : float
+        Slew angle [rad].
+    duration : float
+        Requested duration [s].
+    n_modes : int
+        ``N``, the modes every method plans for.
+    truth_modes : int
+        ``M``, the modes of the truth model.
+    shaping_profile : str
+        Rigid-body profile of the shaped maneuvers.
+    frequency_errors : tuple of float
+        The relative frequency errors of the sensitivity curves.
+    rows : tuple of MethodResult
+    """
+
+    beam: str
+    angle: float
+    duration: float
+    n_modes: int
+    truth_modes: int
+    shaping_profile: str
+    frequency_errors: tuple[float, ...]
+    rows: tuple[MethodResult, ...]
+
+    def row(self, method: str) -> MethodResult:
+        """The row of ``method``.
+
+        Raises
+        ------
+        KeyError
+            If the method was not run.
+        """
+        for r in self.rows:
+            if r.method == method:
+                return r
+        raise KeyError(
+            f"method {method!r} not in this comparison ({[r.method for r in self.rows]})"
+        )
+
+    def ratios(self, reference: str = "hubbeam") -> dict[str, dict[str, float]]:
+        """Per method, ``metric / metric(reference)`` for the plan time, peak and energy."""
+        ref = self.row(reference)
+        out = {}
+        for r in self.rows:
+            out[r.method] = {
+                k: _ratio(getattr(r, k), getattr(ref, k))
+                for k in (
+                    "plan_time",
+                    "peak_control",
+                    "control_energy",
+                    "residual_energy",
+                    "peak_torque",
+                    "duration",
+                )
+            }
+        return out
+
+    def to_dict(self) -> dict:
+        """A JSON-ready dict of the whole comparison."""
+        return _jsonable(
+            {
+                "beam": self.beam,
+                "angle": self.angle,
+                "duration": self.duration,
+                "n_modes": self.n_modes,
+                "truth_modes": self.truth_modes,
+                "shaping_profile": self.shaping_profile,
+                "frequency_errors": list(self.frequency_errors),
+                "rows": [r.to_dict() for r in self.rows],
+            }
+        )
+
+    def to_table(self) -> str:
+        """A plain-text table for the terminal."""
+        head = (
+            f"{self.beam}: {math.degrees(self.angle):g} deg in {self.duration:g} s, "
+            f"N = {self.n_modes} planned modes, truth M = {self.truth_modes} modes, "
+            f"shaping profile {self.shaping_profile}"
+        )
+        cols = [
+            ("method", 15, None),
+            ("T [s]", 7, "duration"),
+            ("term.err", 9, "terminal_error"),
+            ("resid E [J]", 11, "residual_energy"),
+            ("tip [m]", 9, "residual_tip"),
+            ("peak|v|", 9, "peak_control"),
+            ("int v^2", 9, "control_energy"),
+            ("peak tau", 9, "peak_torque"),
+            ("peak M", 9, "peak_root_moment"),
+            ("plan [s]", 9, "plan_time"),
+            ("precision", 10, None),
+        ]
+        lines = [head, " ".join(f"{c:>{w}}" if k else f"{c:<{w}}" for c, w, k in cols)]
+        notes = []
+        for r in self.rows:
+            cells = [f"{r.method:<15}"]
+            for _, w, key in cols[1:-1]:
+                x = getattr(r, key)
+                cells.append(f"{_fmt(x, key):>{w}}")
+            cells.append(f"{r.precision or r.status:>10}")
+            lines.append(" ".join(cells))
+            if r.status != "ok" or r.message:
+                notes.append(f"  {r.method}: [{r.status}] {r.message}")
+        if notes:
+            lines.append("notes:")
+            lines.extend(notes)
+        return "\n".join(lines)
+
+    def to_json(self, path: str | os.PathLike) -> Path:
+        """Write :meth:`to_dict` as JSON, atomically; return the path."""
+        text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+        return _atomic_write(path, text)
+
+    def to_csv(self, path: str | os.PathLike) -> Path:
+        """Write one row per method (metrics, then the sensitivity curve), atomically."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        errs = [f"sensitivity_E[e={e:+.4f}]" for e in self.frequency_errors]
+        w.writerow(["method", "status", "precision", *_METRICS, *errs, "message"])
+        for r in self.rows:
+            sens = list(r.sensitivity) or [_NAN] * len(self.frequency_errors)
+            w.writerow(
+                [r.method, r.status, r.precision]
+                + [repr(float(getattr(r, k))) for k in _METRICS]
+                + [repr(float(x)) for x in sens]
+                + [r.message]
+            )
+        return _atomic_write(path, buf.getvalue())
+
+    def plot(self, directory: str | os.PathLike) -> list[Path]:
+        """Write the figures (PNG, Agg backend) into ``directory``; return their paths.
+
+        ``compare_controls_N<N>.png``: the controls overlaid. ``compare_sensitivity_N<N>.png``:
+        residual energy and tip amplitude against the frequency error (log scale).
+        """
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        d = Path(directory)
+        d.mkdir(parents=True, exist_ok=True)
+        ok = [r for r in self.rows if r.ok and r.control is not None]
+        paths = []
+
+        fig = Figure(figsize=(8, 4.5))
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot(1, 1, 1)
+        for r in ok:
+            t = np.linspace(r.t0, r.t1, 2001)
+            ax.plot(t, r.control(t), label=f"{r.method} (T = {r.duration:.3g} s)", lw=1.2)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("v = theta'' [rad/s^2]")
+        ax.set_title(
+            f"{self.beam}: {math.degrees(self.angle):g} deg in {self.duration:g} s, "
+            f"N = {self.n_modes}"
+        )
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        paths.append(_atomic_figure(fig, d / f"compare_controls_N{self.n_modes}.png"))
+
+        fig = Figure(figsize=(10, 4.5))
+        FigureCanvasAgg(fig)
+        e = 100.0 * np.asarray(self.frequency_errors)
+        for k, (attr, label) in enumerate(
+            (("sensitivity", "residual energy [J]"), ("sensitivity_tip", "tip amplitude [m]"))
+        ):
+            ax = fig.add_subplot(1, 2, k + 1)
+            for r in ok:
+                y = np.asarray(getattr(r, attr), dtype=float)
+                if y.size == e.size:
+                    ax.semilogy(e, np.maximum(y, 1e-300), marker=".", label=r.method)
+            ax.set_xlabel("frequency error [%]")
+            ax.set_ylabel(label)
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=8)
+        fig.suptitle(
+            f"residual vibration on a {self.truth_modes}-mode truth, frequencies scaled by "
+            f"1 + e (N = {self.n_modes})"
+        )
+        paths.append(_atomic_figure(fig, d / f"compare_sensitivity_N{self.n_modes}.png"))
+        return paths
+
+
+# -- helpers: formatting and files -------------------------------------------------------------
+
+
+def _ratio(a: float, b: float) -> float:
+    if not (math.isfinite(a) and math.isfinite(b)) or b == 0:
+        return _NAN
+    return a / b
+
+
+def _fmt(x: float, key: str) -> str:
+    if not math.isfinite(x):
+        return "-"
+    if key in ("duration", "extension"):
+        return f"{x:.3f}"
+    if key == "plan_time":
+        return f"{x:.2e}"
+    return f"{x:.2e}" if (x != 0 and (abs(x) < 1e-2 or abs(x) >= 1e4)) or x == 0 else f"{x:.4g}"
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, float | np.floating):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def _atomic_write(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to a temporary file in the same directory, then ``os.replace`` it."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, p)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return p
+
+
+def _atomic_figure(fig, path: Path) -> Path:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=120, bbox_inches="tight")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+# -- planning each method ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class _Plan:
+    control: Callable[[np.ndarray], np.ndarray]
+    t0: float
+    t1: float
+    plan_time: float
+    precision: str
+    breakpoints: np.ndarray | None = None
+    message: str = ""
+
+
+def _zero_outside(f, t0: float, t1: float):
+    def v(t):
+        tt = np.asarray(t, dtype=float)
+        out = np.zeros(tt.shape)
+        inside = (tt >= t0) & (tt <= t1)
+        if np.any(inside):
+            out[inside] = np.asarray(f(tt[inside]), dtype=float)
+        return out
+
+    return v
+
+
+def _plan_hubbeam(model: HubBeam, angle: float, duration: float, t0: float) -> _Plan:
+    from .steer import rest_to_rest
+
+    m = rest_to_rest(model, angle, duration, t0=t0)
+    fam = getattr(m.trajectory, "name", type(m.trajectory).__name__)
+    return _Plan(
+        control=_zero_outside(m.control, m.t0, m.t1),
+        t0=m.t0,
+        t1=m.t1,
+        plan_time=m.plan_time,
+        precision=str(m.verification.precision),
+        message=f"family {fam}; self-verified error {m.verification.terminal_error:.1e}",
+    )
+
+
+def _plan_gramian(model: HubBeam, x0, x1, t0: float, t1: float) -> _Plan:
+    g = minimum_energy(model, x0, x1, t0, t1)
+    return _Plan(
+        control=g.control,
+        t0=g.t0,
+        t1=g.t1,
+        plan_time=g.plan_time,
+        precision=g.precision,
+        message=f"predicted error {g.terminal_error:.1e}" if g.terminal_error > 1e-9 else "",
+    )
+
+
+def _plan_shaped(model, angle, duration, t0, kind: str, profile: str) -> _Plan:
+    s = shaped_rest_to_rest(model, angle, duration, t0=t0, shaper=kind, profile=profile)
+    bp = s.breakpoints if profile == "bang-bang" else None
+    return _Plan(
+        control=s.control,
+        t0=s.t0,
+        t1=s.t1,
+        plan_time=s.plan_time,
+        precision="float64",
+        breakpoints=bp,
+        message=f"{s.n_impulses} impulses, shaper length {s.shaper_length:.4f} s",
+    )
+
+
+def _plan_python_control(model: HubBeam, x0, x1, t0: float, t1: float) -> _Plan:
+    import control as ct
+    import control.flatsys as fs
+
+    n = model.n_states
+    C = np.zeros((1, n))
+    C[0, 0] = 1.0
+    start = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sys = ct.ss(model.A, model.B, C, np.zeros((1, 1)))
+        fsys = fs.LinearFlatSystem(sys)
+        traj = fs.point_to_point(fsys, np.array([t0, t1]), x0, 0.0, x1, 0.0)
+    plan_time = time.perf_counter() - start
+    # Its input is a polynomial of degree < 2 n (PolyFamily basis of 2 n_states elements);
+    # Chebyshev interpolation at more nodes than that reproduces it, and is vectorized
+    # (traj.eval loops in Python). The agreement is checked at random points.
+    from numpy.polynomial import Chebyshev
+
+    def u_eval(t):
+        return np.asarray(traj.eval(np.atleast_1d(t))[1], dtype=float)[0]
+
+    cheb = Chebyshev.interpolate(u_eval, 2 * n + 8, domain=[t0, t1])
+    check = np.random.default_rng(0).uniform(t0, t1, 64)
+    ref = u_eval(check)
+    mismatch = float(np.max(np.abs(cheb(check) - ref)) / max(np.max(np.abs(ref)), 1e-300))
+    x_end = np.asarray(traj.eval(np.array([t0, t1]))[0], dtype=float)[:, -1]
+    claim = float(np.linalg.norm(x_end - x1) / max(np.linalg.norm(x1), np.linalg.norm(x0)))
+    notes = [f"its own trajectory claims error {claim:.1e} at t1"]
+    if mismatch > 1e-10:
+        notes.append(f"interpolation of its input differs by {mismatch:.1e}")
+    notes += [f"warning: {w.message}" for w in caught][:2]
+    return _Plan(
+        control=_zero_outside(cheb, t0, t1),
+        t0=t0,
+        t1=t1,
+        plan_time=plan_time,
+        precision="float64",
+        message="; ".join(notes),
+    )
+
+
+# -- measuring ---------------------------------------------------------------------------------
+
+
+def _inner_breaks(bp, t0, t1):
+    if bp is None:
+        return None
+    b = np.asarray(bp, dtype=float)
+    b = np.unique(b[(b > t0) & (b < t1)])
+    return b if b.size else None
+
+
+def _control_stats(plan: _Plan, wmax: float) -> tuple[float, float]:
+    """``(max |v|, int v^2)`` by composite Gauss-Legendre aligned to break points."""
+    T = plan.t1 - plan.t0
+    edges = [plan.t0, plan.t1]
+    b = _inner_breaks(plan.breakpoints, plan.t0, plan.t1)
+    if b is not None:
+        edges = np.concatenate(([plan.t0], b, [plan.t1]))
+    edges = np.asarray(edges, dtype=float)
+    h = min(T / 400.0, 4.0 / wmax)
+    g, w = np.polynomial.legendre.leggauss(12)
+    pieces = []
+    for a, c in zip(edges[:-1], edges[1:], strict=True):
+        m = max(1, math.ceil((c - a) / h))
+        pieces.append(np.linspace(a, c, m + 1)[:-1])
+    pieces.append(edges[-1:])
+    grid = np.concatenate(pieces)
+    lo, hi = grid[:-1], grid[1:]
+    half = 0.5 * (hi - lo)
+    energy = 0.0
+    peak = 0.0
+    step = 200_000
+    for s in range(0, lo.size, step):
+        nodes = 0.5 * (lo[s : s + step] + hi[s : s + step])[:, None] + half[s : s + step, None] * g
+        v = plan.control(nodes)
+        energy += float(np.sum(half[s : s + step, None] * w * v**2))
+        peak = max(peak, float(np.max(np.abs(v))))
+    ends = plan.control(np.array([plan.t0, plan.t1]))
+    peak = max(peak, float(np.max(np.abs(ends))))
+    return peak, energy
+
+
+def _residual(truth: HubBeam, x: np.ndarray, tip: np.ndarray | None):
+    xi, eta = x[2::2], x[3::2]
+    energy = 0.5 * truth.rho * float(np.sum(xi**2 + eta**2))
+    if tip is None:
+        return energy, _NAN, _NAN
+    amp = np.hypot(xi, eta) / truth.omega
+    c = np.abs(tip) * amp
+    return energy, float(np.sum(c)), float(math.sqrt(0.5 * float(np.sum(c**2))))
+
+
+def _tip_values(truth: HubBeam) -> np.ndarray | None:
+    return None if truth.modes is None else np.asarray(truth.modes.tip, dtype=float)
+
+
+def _sensitivity(truth: HubBeam, plan: _Plan, errors: np.ndarray, tip) -> tuple[list, list]:
+    """Residual energy and tip amplitude on truths with frequencies scaled by ``1 + e``."""
+    M = truth.n_modes
+    x0 = None
+    span = (plan.t0, plan.t1)
+    bp = _inner_breaks(plan.breakpoints, plan.t0, plan.t1)
+    groups = [np.arange(errors.size)]
+    omega = np.concatenate([truth.omega * (1.0 + e) for e in errors])
+    b = np.tile(truth.b, errors.size)
+    try:
+        big = HubBeam.from_modal(omega, b, rho=truth.rho)
+        models = [(big, groups[0])]
+    except UncontrollableError:  # two scaled frequencies coincide: one model per error
+        models = [
+            (HubBeam.from_modal(truth.omega * (1.0 + e), truth.b, rho=truth.rho), np.array([k]))
+            for k, e in enumerate(errors)
+        ]
+    energies = [0.0] * errors.size
+    tips = [_NAN] * errors.size
+    for mdl, ks in models:
+        x0 = np.zeros(mdl.n_states)
+        xf = simulate(mdl, plan.control, x0, span, breakpoints=bp).x_final
+        for pos, k in enumerate(ks):
+            sl = slice(2 + 2 * M * pos, 2 + 2 * M * (pos + 1))
+            xk = np.concatenate(([xf[0], xf[1]], xf[sl]))
+            sub = _Scaled(truth.omega * (1.0 + errors[k]), truth.rho)
+            e_k, tip_k, _ = _residual(sub, xk, tip)
+            energies[k], tips[k] = e_k, tip_k
+    return energies, tips
+
+
+@dataclass(frozen=True)
+class _Scaled:
+    omega: np.ndarray
+    rho: float
+
+
+def _measure(
+    method: str,
+    plan: _Plan,
+    model: HubBeam,
+    truth: HubBeam,
+    x0: np.ndarray,
+    x1: np.ndarray,
+    duration: float,
+    errors: np.ndarray,
+    samples: int,
+) -> MethodResult:
+    span = (plan.t0, plan.t1)
+    bp = _inner_breaks(plan.breakpoints, plan.t0, plan.t1)
+    # terminal error on the N-mode model (the shaped maneuvers end later: target unchanged)
+    sim = simulate(model, plan.control, x0, span, breakpoints=bp)
+    scale = max(float(np.linalg.norm(x0)), float(np.linalg.norm(x1)), 1e-300)
+    term = float(np.linalg.norm(sim.x_final - x1)) / scale
+    # the truth model, along a sampled trajectory
+    times = np.linspace(plan.t0, plan.t1, samples)
+    if bp is not None:
+        bp_t = bp[~np.isin(bp, times)]
+        bp_t = bp_t if bp_t.size else None
+    else:
+        bp_t = None
+    tx0 = np.zeros(truth.n_states)
+    tx0[0], tx0[1] = x0[0], x0[1]
+    ts = simulate(truth, plan.control, tx0, span, times=times, breakpoints=bp_t)
+    tip = _tip_values(truth)
+    energy, tip_amp, tip_rms = _residual(truth, ts.x_final, tip)
+    v = plan.control(times)
+    try:
+        peak_tau = float(np.max(np.abs(truth.torque(v, ts.x))))
+    except ValueError:
+        peak_tau = _NAN
+    try:
+        peak_m = float(np.max(np.abs(truth.root_moment(ts.x))))
+    except ValueError:
+        peak_m = _NAN
+    peak_v, int_v2 = _control_stats(plan, float(np.max(truth.omega)))
+    sens, sens_tip = _sensitivity(truth, plan, errors, tip)
+    return MethodResult(
+        method=method,
+        status="ok",
+        message=plan.message,
+        precision=plan.precision,
+        t0=plan.t0,
+        t1=plan.t1,
+        duration=plan.t1 - plan.t0,
+        extension=(plan.t1 - plan.t0) - duration,
+        terminal_error=term,
+        residual_energy=energy,
+        residual_tip=tip_amp,
+        residual_tip_rms=tip_rms,
+        peak_control=peak_v,
+        control_energy=int_v2,
+        peak_torque=peak_tau,
+        peak_root_moment=peak_m,
+        plan_time=plan.plan_time,
+        sensitivity=tuple(float(x) for x in sens),
+        sensitivity_tip=tuple(float(x) for x in sens_tip),
+        control=plan.control,
+    )
+
+
+def _models(model_or_beam, n_modes: int, truth_modes: int) -> tuple[HubBeam, HubBeam, str]:
+    if isinstance(model_or_beam, Beam):
+        beam = model_or_beam
+        return HubBeam(beam, n_modes), HubBeam(beam, truth_modes), beam.name
+    if isinstance(model_or_beam, HubBeam):
+        m = model_or_beam
+        if m.beam is not None:
+            return HubBeam(m.beam, n_modes), HubBeam(m.beam, truth_modes), m.beam.name
+        if truth_modes > m.n_modes:
+            raise ValueError(
+                f"truth_modes must be <= the {m.n_modes} modes of a model built from modal "
+                f"data, got {truth_modes}"
+            )
+        mk = HubBeam.from_modal
+        planned = mk(m.omega[:n_modes], m.b[:n_modes], hub_inertia=m.hub_inertia, rho=m.rho)
+        truth = mk(m.omega[:truth_modes], m.b[:truth_modes], hub_inertia=m.hub_inertia, rho=m.rho)
+        return planned, truth, "modal-data"
+    raise ValueError(
+        f"model_or_beam must be a hubbeam.Beam or HubBeam, got {type(model_or_beam).__name__}"
+    )
+
+
+def compare(
+    model_or_beam: Beam | HubBeam,
+    angle: float,
+    duration: float,
+    n_modes: int,
+    *,
+    truth_modes: int = 60,
+    frequency_errors: object = None,
+    methods: Sequence[str] = METHODS,
+    shaping_profile: str = "smooth",
+    t0: float = 0.0,
+    samples: int = 4001,
+) -> Comparison:
+    """Plan one rest-to-rest slew with every method and measure them all the same way.
+
+    Parameters
+    ----------
+    model_or_beam : Beam or HubBeam
+        The beam (its first ``n_modes`` modes are planned for, ``truth_modes`` are the
+        truth), or a model (its beam is used if it has one; a model from modal data is its
+        own truth, truncated to ``truth_modes``).
+    angle : float
+        Slew angle [rad], from rest at 0 to rest at ``angle``.
+    duration : float
+        Requested duration, > 0 [s] (the shaped maneuvers last longer by the shaper length).
+    n_modes : int
+        ``N``, the modes planned for.
+    truth_modes : int
+        ``M >= N``, the modes of the truth model (default 60).
+    frequency_errors : array_like, optional
+        Relative frequency errors ``e`` of the sensitivity curves, each in ``(-1, 1)``;
+        default ``np.linspace(-0.1, 0.1, 21)``.
+    methods : sequence of str
+        A subset of :data:`METHODS`.
+    shaping_profile : {"smooth", "bang-bang"}
+        Rigid-body profile of the ZV/ZVD maneuvers (see :mod:`hubbeam.shaping`). The default
+        is the S-curve; "bang-bang" has the lowest peak but excites every unshaped mode, and
+        simulating it accurately needs one panel edge per impulse edge (slow for large N).
+    t0 : float
+        Start time [s].
+    samples : int
+        Uniform sample times along the truth trajectory for the peak torque and moment.
+
+    Returns
+    -------
+    Comparison
+
+    Raises
+    ------
+    ValueError
+        For bad arguments; the message names the parameter.
+    """
+    angle = val.real_float("angle", angle)
+    duration = val.positive_float("duration", duration)
+    n_modes = val.count("n_modes", n_modes)
+    truth_modes = val.count("truth_modes", truth_modes)
+    if truth_modes < n_modes:
+        raise ValueError(f"truth_modes must be >= n_modes = {n_modes}, got {truth_modes}")
+    if frequency_errors is None:
+        frequency_errors = np.linspace(-0.1, 0.1, 21)
+    errors = val.finite_vector("frequency_errors", frequency_errors)
+    if errors.size == 0 or np.any(np.abs(errors) >= 1.0):
+        raise ValueError("frequency_errors must be a non-empty list of numbers in (-1, 1)")
+    methods = tuple(methods)
+    bad = [m for m in methods if m not in METHODS]
+    if bad or not methods or len(set(methods)) != len(methods):
+        raise ValueError(f"methods must be distinct names from {METHODS}, got {methods!r}")
+    if shaping_profile not in PROFILES:
+        raise ValueError(f"shaping_profile must be one of {PROFILES}, got {shaping_profile!r}")
+    t0 = val.real_float("t0", t0)
+    samples = val.count("samples", samples, minimum=2, maximum=1_000_000)
+    model, truth, name = _models(model_or_beam, n_modes, truth_modes)
+
+    x0 = np.zeros(model.n_states)
+    x1 = np.zeros(model.n_states)
+    x1[0] = angle
+    t1 = t0 + duration
+    rows = []
+    for method in METHODS:
+        if method not in methods:
+            continue
+        try:
+            if method == "hubbeam":
+                plan = _plan_hubbeam(model, angle, duration, t0)
+            elif method == "gramian":
+                plan = _plan_gramian(model, x0, x1, t0, t1)
+            elif method in ("zv", "zvd"):
+                plan = _plan_shaped(model, angle, duration, t0, method, shaping_profile)
+            else:
+                try:
+                    import control  # noqa: F401
+                except ImportError:
+                    rows.append(
+                        MethodResult(method, "unavailable", "python-control is not installed")
+                    )
+                    continue
+                plan = _plan_python_control(model, x0, x1, t0, t1)
+        except Exception as exc:  # report the failure mode, do not hide it
+            rows.append(MethodResult(method, "raised", f"{type(exc).__name__}: {exc}"))
+            continue
+        rows.append(_measure(method, plan, model, truth, x0, x1, duration, errors, samples))
+    return Comparison(
+        beam=name,
+        angle=angle,
+        duration=duration,
+        n_modes=n_modes,
+        truth_modes=truth_modes,
+        shaping_profile=shaping_profile,
+        frequency_errors=tuple(float(e) for e in errors),
+        rows=tuple(rows),
+    )
+
+
+# -- command line ----------------------------------------------------------------------------
+
+
+def add_compare_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``compare`` on an ``argparse`` sub-parsers object; returns the parser.
+
+    The parser's default ``func`` is :func:`run_compare` (``args.func(args)`` returns the
+    exit status).
+    """
+    p = subparsers.add_parser(
+        "compare",
+        help="compare hubbeam's plan with Gramian, ZV/ZVD shaping and python-control",
+        description=(
+            "Plan one rest-to-rest slew with hubbeam, the minimum-energy Gramian control, "
+            "ZV/ZVD input shaping and python-control's flatsys, and measure all of them on the "
+            "N-mode model and on a truth model."
+        ),
+    )
+    p.add_argument("--beam", default=None, help="beam TOML file (default: the lab arm)")
+    p.add_argument("--angle", type=float, default=90.0, help="slew angle [deg] (default 90)")
+    p.add_argument("--duration", type=float, default=2.0, help="duration [s] (default 2)")
+    p.add_argument("-n", "--modes", type=int, default=3, help="planned modes N (default 3)")
+    p.add_argument("--truth-modes", type=int, default=60, help="truth modes M (default 60)")
+    p.add_argument(
+        "--errors", type=int, default=21, help="points of the -10%%..+10%% sensitivity (21)"
+    )
+    p.add_argument("--profile", choices=PROFILES, default="smooth", help="shaping profile")
+    p.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
+    p.add_argument("-o", "--out", default=None, help="directory for JSON, CSV and figures")
+    p.add_argument("--no-plot", action="store_true", help="skip the figures")
+    p.set_defaults(func=run_compare)
+    return p
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    """Run ``hubbeam compare`` from parsed arguments; print the table; return 0."""
+    if args.beam is None:
+        beam = lab_arm()
+    else:
+        from .beamfile import load_beam
+
+        beam = load_beam(args.beam)
+    if args.errors < 1:
+        raise ValueError(f"--errors must be >= 1, got {args.errors}")
+    errors = np.linspace(-0.1, 0.1, args.errors) if args.errors > 1 else np.zeros(1)
+    result = compare(
+        beam,
+        math.radians(args.angle),
+        args.duration,
+        args.modes,
+        truth_modes=args.truth_modes,
+        frequency_errors=errors,
+        methods=[m.strip() for m in args.methods.split(",") if m.strip()],
+        shaping_profile=args.profile,
+    )
+    print(result.to_table())
+    if args.out is not None:
+        out = Path(args.out)
+        stem = f"compare_N{args.modes}"
+        written = [result.to_json(out / f"{stem}.json"), result.to_csv(out / f"{stem}.csv")]
+        if not args.no_plot:
+            written += result.plot(out)
+        for pth in written:
+            print(f"wrote {pth}")
+    return 0
+
+
+def compare_main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``hubbeam compare`` (``argv`` excludes the program and command names).
+
+    Returns the exit status: 0 on success, 2 on bad arguments or input.
+    """
+    parser = argparse.ArgumentParser(prog="hubbeam compare")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_compare_parser(sub)
+    args = parser.parse_args(["compare", *(argv or [])])
+    try:
+        return args.func(args)
+    except ValueError as exc:
+        print(f"hubbeam compare: error: {exc}")
+        return 2
