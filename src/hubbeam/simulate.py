@@ -73,6 +73,9 @@ PHASE_PER_NODE = 0.5
 #: Elements (modes x panels) processed at once; bounds memory to ~ 10 x 8 B x this.
 _CHUNK_ELEMENTS = 1 << 20
 
+#: Intervals whose panel widths agree to this relative difference share in-block phases.
+_SAME_WIDTH = 4 * np.finfo(float).eps
+
 #: Largest number of panels accepted (a guard against absurd spans or frequencies).
 MAX_PANELS = 200_000_000
 
@@ -350,6 +353,84 @@ class _Integrals:
     modal: np.ndarray
 
 
+@dataclass(frozen=True)
+class _Unit:
+    """Blocks ``q0 <= q < q1`` of interval ``interval``.
+
+    Panels of an interval are numbered ``m = 0, 1, ..., K - 1`` backwards from its end and
+    grouped in blocks of ``B`` consecutive panels, ``m = q B + r`` with ``0 <= r < B``.
+    """
+
+    interval: int
+    q0: int
+    q1: int
+
+
+def _block_size(k: int, panels: int, n: int) -> int:
+    """Panels per block for intervals of ``k`` panels, ``panels`` in all sharing the block
+    phase matrix: balances that matrix (``B n`` columns) against the per-block factors
+    (``panels / B`` columns), and splits ``k`` into blocks of nearly equal size."""
+    b = int(min(k, 256, max(1, round(math.sqrt(panels / n)))))
+    return -(-k // -(-k // b))
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """How the panels are processed.
+
+    ``blocks[i]`` is the block size of interval ``i``; intervals with the same panel count
+    and panel widths equal to within a few units in the last place share ``group[i]``
+    (whose representative width is ``width[group[i]]``) and so one matrix of in-block
+    phase factors. ``batches`` lists units of bounded total size; the control is called
+    once per batch.
+    """
+
+    blocks: np.ndarray
+    group: np.ndarray
+    width: np.ndarray
+    batches: list[list[_Unit]]
+
+
+def _plan(h_int: np.ndarray, counts: np.ndarray, n_modes: int, nodes: int) -> _Plan:
+    """Block sizes, sharing groups and batches of units."""
+    group = np.empty(counts.size, dtype=np.int64)
+    width: list[float] = []
+    members: list[int] = []
+    last_k, last_h = -1, 0.0
+    for i in np.lexsort((h_int, counts)).tolist():
+        if counts[i] != last_k or h_int[i] - last_h > _SAME_WIDTH * last_h:
+            last_k, last_h = int(counts[i]), float(h_int[i])
+            width.append(last_h)
+            members.append(0)
+        group[i] = len(width) - 1
+        members[-1] += 1
+    sizes = np.array(members)
+    blocks = np.array(
+        [
+            _block_size(int(k), int(k * sizes[g]), nodes)
+            for k, g in zip(counts, group, strict=True)
+        ],
+        dtype=np.int64,
+    )
+    batches: list[list[_Unit]] = []
+    batch: list[_Unit] = []
+    size = 0
+    for i, (k, bsz) in enumerate(zip(counts.tolist(), blocks.tolist(), strict=True)):
+        n_blocks = -(-k // bsz)
+        per_block = max(n_modes, bsz * nodes)
+        step = max(1, _CHUNK_ELEMENTS // per_block)
+        for q0 in range(0, n_blocks, step):
+            q1 = min(n_blocks, q0 + step)
+            batch.append(_Unit(i, q0, q1))
+            size += (q1 - q0) * per_block
+            if size >= _CHUNK_ELEMENTS:
+                batches.append(batch)
+                batch, size = [], 0
+    if batch:
+        batches.append(batch)
+    return _Plan(blocks, group, np.array(width), batches)
+
+
 def _interval_integrals(
     model: HubBeam,
     control: Control,
@@ -357,95 +438,136 @@ def _interval_integrals(
     counts: np.ndarray,
     rules: tuple[tuple[np.ndarray, np.ndarray], ...],
 ) -> list[_Integrals]:
-    """The integrals of every interval for each Gauss rule (same panels, shared phases)."""
+    """The integrals of every interval for each Gauss rule (same panels, shared phases).
+
+    For the node ``s`` at offset ``u_g = (1 - g) / 2`` in panel ``m = q B + r`` of an
+    interval ending at ``tau`` with panel width ``h``, ``tau - s = h (q B + r + u_g)``, so
+
+        exp(-i omega (tau - s)) = exp(-i omega h B q) * exp(-i omega h (r + u_g)).
+
+    The second factor (a matrix over modes and the ``B n`` nodes of a block) is the same for
+    every block of the interval (and of intervals of the same panel width to a few ulps,
+    which changes that phase by a few ulps); the sum over a block's nodes is a real matrix
+    product. Only the first factor is formed per block.
+    """
     omega = model.omega
+    n_modes = omega.size
     n_int = counts.size
     h_int = np.diff(grid) / counts
     ends = grid[1:]
-    starts = np.concatenate(([0], np.cumsum(counts)))
-    total = int(starts[-1])
-    chunk = max(1, _CHUNK_ELEMENTS // max(omega.size, sum(g.size for g, _ in rules)))
+    plan = _plan(h_int, counts, n_modes, sum(g.size for g, _ in rules))
     acc = [
-        (np.zeros(n_int), np.zeros(n_int), np.zeros((omega.size, n_int), dtype=complex))
+        _Integrals(np.zeros(n_int), np.zeros(n_int), np.zeros((n_modes, n_int), dtype=complex))
         for _ in rules
     ]
-    inner_cache: dict[tuple[int, int], np.ndarray] = {}
-    for p0 in range(0, total, chunk):
-        p1 = min(total, p0 + chunk)
-        iv = np.searchsorted(starts, np.arange(p0, p1), side="right") - 1
-        m = (starts[iv + 1] - 1 - np.arange(p0, p1)).astype(float)
-        h = h_int[iv]
-        runs, run_iv = _runs(iv)
-        outer = _expmi(*_outer_phase(omega, h, m))  # (N, L)
-        values = _eval_control(control, ends[iv], h, m, rules)
-        for r, ((g, _), vw) in enumerate(zip(rules, values, strict=True)):
-            vsum = vw.sum(axis=1)
-            moment = h * (m * vsum + vw @ ((1.0 - g) / 2.0))
-            inner = np.empty((omega.size, iv.size), dtype=complex)
-            for (a, b), i in zip(runs, run_iv, strict=True):
-                key = (r, int(i))
-                pm = inner_cache.get(key)
-                if pm is None:
-                    if len(inner_cache) > 4096:
-                        inner_cache.clear()
-                    pm = _expmi(np.outer(omega * h_int[i], (1.0 - g) / 2.0), 0.0)
-                    inner_cache[key] = pm
-                blk = vw[a:b].T
-                inner.real[:, a:b] = pm.real @ blk
-                inner.imag[:, a:b] = pm.imag @ blk
-            rate, angle, modal = acc[r]
-            rate[run_iv] += _segment_sums(vsum, runs)
-            angle[run_iv] += _segment_sums(moment, runs)
-            modal[:, run_iv] += _segment_sums(outer * inner, runs)
-    return [_Integrals(rate=a, angle=b, modal=c) for a, b, c in acc]
+    inner: dict[tuple[int, int], np.ndarray] = {}
+    for batch in plan.batches:
+        samples = _sample_control(control, batch, ends, h_int, plan.blocks, counts, rules)
+        groups: dict[int, list[int]] = {}
+        for k, unit in enumerate(batch):
+            groups.setdefault(int(plan.group[unit.interval]), []).append(k)
+        for grp, members in groups.items():
+            units = [batch[k] for k in members]
+            bsz = int(plan.blocks[units[0].interval])
+            iv = np.array([u.interval for u in units])
+            sizes = np.array([u.q1 - u.q0 for u in units])
+            q = np.concatenate([np.arange(u.q0, u.q1, dtype=float) for u in units])
+            k_col = bsz * q
+            h_col = np.repeat(h_int[iv], sizes)
+            starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+            outer = _expmi(*_outer_phase(omega, h_col, k_col))  # (N, Q)
+            for r, ((g, _), out) in enumerate(zip(rules, acc, strict=True)):
+                vw = np.concatenate([samples[k][r] for k in members])  # (Q, B n)
+                key = (r, grp)
+                if key not in inner:
+                    if len(inner) >= 4 * len(rules):
+                        inner.clear()
+                    inner[key] = _expmi(*_block_phase(omega, plan.width[grp], bsz, g))
+                pm = inner[key]  # (N, B n)
+                vsum = vw.sum(axis=1)
+                moment = h_col * (k_col * vsum + vw @ _offsets(bsz, g))
+                modal = np.empty((n_modes, q.size), dtype=complex)
+                modal.real = pm.real @ vw.T
+                modal.imag = pm.imag @ vw.T
+                np.add.at(out.rate, iv, _segment_sums(vsum, starts))
+                np.add.at(out.angle, iv, _segment_sums(moment, starts))
+                np.add.at(out.modal.T, iv, _segment_sums(outer * modal, starts).T)
+    return acc
 
 
-def _runs(iv: np.ndarray) -> tuple[list[tuple[int, int]], np.ndarray]:
-    """Contiguous runs of equal interval index: ``[(start, stop), ...]`` and their index."""
-    cut = np.flatnonzero(np.diff(iv)) + 1
-    edges = np.concatenate(([0], cut, [iv.size]))
-    return list(zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True)), iv[edges[:-1]]
+def _segment_sums(a: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Sums of ``a`` along its last axis over segments beginning at ``starts``
+    (pairwise summation when there are few segments)."""
+    if starts.size <= 16:
+        stops = [*starts[1:].tolist(), a.shape[-1]]
+        return np.stack(
+            [a[..., i:j].sum(axis=-1) for i, j in zip(starts.tolist(), stops, strict=True)],
+            axis=-1,
+        )
+    return np.add.reduceat(a, starts, axis=-1)
 
 
-def _segment_sums(a: np.ndarray, runs: list[tuple[int, int]]) -> np.ndarray:
-    """Sums of ``a`` over the runs along its last axis (pairwise summation for few runs)."""
-    if len(runs) <= 16:
-        return np.stack([a[..., i:j].sum(axis=-1) for i, j in runs], axis=-1)
-    return np.add.reduceat(a, [i for i, _ in runs], axis=-1)
+def _offsets(bsz: int, g: np.ndarray) -> np.ndarray:
+    """``r + (1 - g) / 2`` for ``r < B``, flattened in (r, node) order."""
+    return (np.arange(bsz, dtype=float)[:, None] + (1.0 - g) / 2.0).ravel()
 
 
-def _eval_control(
+def _sample_control(
     control: Control,
-    end: np.ndarray,
-    h: np.ndarray,
-    m: np.ndarray,
+    batch: list[_Unit],
+    ends: np.ndarray,
+    h_int: np.ndarray,
+    blocks: np.ndarray,
+    counts: np.ndarray,
     rules: tuple[tuple[np.ndarray, np.ndarray], ...],
-) -> list[np.ndarray]:
-    """Weighted control samples ``(h/2) w_q v(s_q)`` per panel for each rule, one call."""
-    nodes = [end[:, None] - h[:, None] * (m[:, None] + (1.0 - g) / 2.0) for g, _ in rules]
-    flat = np.concatenate([s.ravel() for s in nodes])
-    raw = control(flat)
+) -> list[list[np.ndarray]]:
+    """Weighted samples ``(h/2) w v(s)`` shaped (Q, B n) per unit and rule, zero on the
+    padding panels ``m >= K``. The control is called once for the whole batch."""
+    nodes, masks = [], []
+    for unit in batch:
+        i = unit.interval
+        h, bsz, k = float(h_int[i]), int(blocks[i]), int(counts[i])
+        m = np.arange(unit.q0 * bsz, unit.q1 * bsz).reshape(-1, bsz)
+        valid = m < k
+        masks.append(valid)
+        for g, _ in rules:
+            s = ends[i] - h * (m[valid][:, None] + (1.0 - g) / 2.0)
+            nodes.append(s.ravel())
+    flat = np.concatenate(nodes)
+    v = _call_control(control, flat)
+    out: list[list[np.ndarray]] = []
+    pos = 0
+    for unit, valid in zip(batch, masks, strict=True):
+        h = float(h_int[unit.interval])
+        per_rule = []
+        for g, w in rules:
+            vw = np.zeros((*valid.shape, g.size))
+            cnt = int(valid.sum()) * g.size
+            vw[valid] = v[pos : pos + cnt].reshape(-1, g.size) * (0.5 * h * w)
+            pos += cnt
+            per_rule.append(vw.reshape(valid.shape[0], -1))
+        out.append(per_rule)
+    return out
+
+
+def _call_control(control: Control, t: np.ndarray) -> np.ndarray:
+    """``control(t)`` checked: real, finite, same shape as ``t``."""
+    raw = control(t)
     if np.iscomplexobj(raw):
         raise ValueError("control must return real values, got a complex array")
     try:
         v = np.asarray(raw, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"control must return an array of real numbers: {exc}") from None
-    if v.shape != flat.shape:
+    if v.shape != t.shape:
         raise ValueError(
-            f"control must be vectorized: called with an array of shape {flat.shape} it "
+            f"control must be vectorized: called with an array of shape {t.shape} it "
             f"returned shape {v.shape} (for a constant a use lambda t: np.full_like(t, a))"
         )
     bad = ~np.isfinite(v)
     if bad.any():
-        raise ValueError(f"control returned non-finite values, e.g. at t = {flat[bad][0]!r}")
-    out = []
-    pos = 0
-    for s, (_, w) in zip(nodes, rules, strict=True):
-        vs = v[pos : pos + s.size].reshape(s.shape)
-        pos += s.size
-        out.append(vs * (0.5 * h[:, None] * w))
-    return out
+        raise ValueError(f"control returned non-finite values, e.g. at t = {t[bad][0]!r}")
+    return v
 
 
 def _propagate(model: HubBeam, x0: np.ndarray, grid: np.ndarray, it: _Integrals) -> np.ndarray:
@@ -502,11 +624,21 @@ def _dd_times(w, d_hi, d_lo):
     return p, e + w * d_lo
 
 
-def _outer_phase(omega: np.ndarray, h: np.ndarray, m: np.ndarray):
-    """``omega_j h_k m_k`` (shape (N, L)) as ``hi + lo`` in double-double arithmetic."""
+def _outer_phase(omega: np.ndarray, h: np.ndarray, k: np.ndarray):
+    """``omega_j h_q k_q`` (shape (N, Q)) for integers ``k_q`` as ``hi + lo``."""
     c_hi, c_lo = _two_prod(omega[:, None], h[None, :])
-    p, e = _two_prod(c_hi, m[None, :])
-    return p, e + c_lo * m[None, :]
+    p, e = _two_prod(c_hi, k[None, :])
+    return p, e + c_lo * k[None, :]
+
+
+def _block_phase(omega: np.ndarray, h: float, bsz: int, g: np.ndarray):
+    """``omega_j h (r + (1 - g_l) / 2)`` (shape (N, B n), (r, l) order) as ``hi + lo``."""
+    c_hi, c_lo = _two_prod(omega, h)
+    r = np.repeat(np.arange(bsz, dtype=float), g.size)
+    ug = np.tile((1.0 - g) / 2.0, bsz)
+    p, e = _two_prod(c_hi[:, None], r[None, :])
+    hi, lo = _two_sum(p, c_hi[:, None] * ug[None, :])
+    return hi, lo + e + c_lo[:, None] * (r + ug)[None, :]
 
 
 def _expmi(hi, lo):

@@ -1,0 +1,500 @@
+"""Tests of hubbeam.simulate, the independent simulator of (2.1).
+
+No expected value here comes from hubbeam. The references are
+
+* ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-12, atol 1e-14) on ``x' = A x + b v``
+  built from the defining equations (2.1) written out here, not from ``HubBeam.A``;
+* closed forms derived by hand in the physical coordinates ``q_j'' + omega_j^2 q_j = b_j v``
+  (``xi_j = omega_j q_j``, ``eta_j = q_j'``) for constant, cosine and zero inputs;
+* for polynomial inputs, repeated integration by parts evaluated in mpmath at 40 digits:
+  ``int_{t0}^{t1} e^{-i w (t1-s)} p(s) ds = sum_k (-1)^k (p^(k)(t1) - e^{-i w T} p^(k)(t0))
+  / (i w)^(k+1)``, exact and insensitive to the size of ``w``;
+* Beta-function integrals of degree-800 polynomials.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import importlib
+import itertools
+import math
+from pathlib import Path
+
+import mpmath
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+from scipy.special import gammaln
+
+from hubbeam.beam import Beam
+from hubbeam.model import HubBeam
+from hubbeam.simulate import Simulation, free_response, simulate, terminal_error
+
+sim_module = importlib.import_module("hubbeam.simulate")
+
+EPS = np.finfo(float).eps
+
+
+def beam_model(n: int) -> HubBeam:
+    return HubBeam(Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5), n)
+
+
+def modal_model() -> HubBeam:
+    return HubBeam.from_modal([2.0, 7.5, 19.0, 40.0], [0.8, -0.45, 0.3, 0.12])
+
+
+# -- independent references ----------------------------------------------------------------
+
+
+def system_matrices(model: HubBeam) -> tuple[np.ndarray, np.ndarray]:
+    """(2.1) written out from its definition."""
+    n = 2 * model.n_modes + 2
+    a = np.zeros((n, n))
+    bvec = np.zeros(n)
+    a[0, 1] = 1.0
+    bvec[1] = 1.0
+    for j, (w, b) in enumerate(zip(model.omega, model.b, strict=True)):
+        a[2 + 2 * j, 3 + 2 * j] = w
+        a[3 + 2 * j, 2 + 2 * j] = -w
+        bvec[3 + 2 * j] = b
+    return a, bvec
+
+
+def ode_reference(model, v, x0, t0, t1, t_eval=None, breaks=()):
+    """solve_ivp at tight tolerance, restarted at the control's break points."""
+    a, bvec = system_matrices(model)
+
+    def rhs(t, x):
+        return a @ x + bvec * float(v(np.array([t]))[0])
+
+    edges = [t0, *breaks, t1]
+    x = np.asarray(x0, dtype=float)
+    out = {}
+    for lo, hi in itertools.pairwise(edges):
+        sol = solve_ivp(
+            rhs, (lo, hi), x, method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True
+        )
+        assert sol.success
+        if t_eval is not None:
+            for t in t_eval:
+                if lo <= t <= hi:
+                    out[float(t)] = sol.sol(t)
+        x = sol.y[:, -1]
+    if t_eval is None:
+        return x
+    return x, np.column_stack([out[float(t)] for t in t_eval])
+
+
+def exact_polynomial(model, coeffs, x0, t0, t1, dps=40):
+    """Exact state at t1 for v(t) = sum_k c_k t^k, in mpmath."""
+    with mpmath.workdps(dps):
+        c = [mpmath.mpf(float(ci)) for ci in coeffs]
+        a, b = mpmath.mpf(float(t0)), mpmath.mpf(float(t1))
+        span = b - a
+
+        def deriv(k, t):
+            return sum(ci * mpmath.ff(i, k) * t ** (i - k) for i, ci in enumerate(c) if i >= k)
+
+        def anti(order, t):
+            return sum(
+                ci * t ** (i + order) / mpmath.ff(i + order, order) for i, ci in enumerate(c)
+            )
+
+        x0m = [mpmath.mpf(float(v)) for v in x0]
+        int_v = anti(1, b) - anti(1, a)
+        int_moment = anti(2, b) - anti(2, a) - span * anti(1, a)  # int (t1 - s) v(s) ds
+        out = [x0m[0] + x0m[1] * span + int_moment, x0m[1] + int_v]
+        for j, (w, bj) in enumerate(zip(model.omega, model.b, strict=True)):
+            w = mpmath.mpf(float(w))
+            rot = mpmath.exp(-1j * w * span)
+            s = mpmath.mpf(0)
+            for k in range(len(c)):
+                s += (-1) ** k * (deriv(k, b) - rot * deriv(k, a)) / (1j * w) ** (k + 1)
+            z = rot * (x0m[2 + 2 * j] + 1j * x0m[3 + 2 * j]) + 1j * mpmath.mpf(float(bj)) * s
+            out += [z.real, z.imag]
+        return np.array([float(v) for v in out])
+
+
+def exact_cosine_from_rest(model, mu, t):
+    """v = cos(mu t) from rest at t = 0 (no resonance): the textbook particular solution."""
+    w, b = model.omega, model.b
+    q = b * (np.cos(mu * t) - np.cos(w * t)) / (w**2 - mu**2)
+    qd = b * (w * np.sin(w * t) - mu * np.sin(mu * t)) / (w**2 - mu**2)
+    return interleave((1 - np.cos(mu * t)) / mu**2, np.sin(mu * t) / mu, w * q, qd)
+
+
+def interleave(theta, rate, xi, eta):
+    x = np.empty(2 * len(xi) + 2)
+    x[0], x[1], x[2::2], x[3::2] = theta, rate, xi, eta
+    return x
+
+
+def polynomial(coeffs):
+    return lambda t: np.polynomial.polynomial.polyval(t, coeffs)
+
+
+def mode_scale(model, x0, vmax):
+    """Natural size of each state component: what the input and x0 can produce in it."""
+    z0 = np.hypot(x0[2::2], x0[3::2])
+    per_mode = np.abs(model.b) * vmax / model.omega * 2 + z0
+    return np.concatenate(
+        ([abs(x0[0]) + abs(x0[1]) + vmax, abs(x0[1]) + vmax], np.repeat(per_mode, 2))
+    )
+
+
+# -- controls used against solve_ivp --------------------------------------------------------
+
+CONTROLS = {
+    "sin": (lambda t: 2.0 * np.sin(3.0 * t + 0.4), ()),
+    "polynomial": (polynomial([0.5, -1.0, 0.3, 0.25, -0.05]), ()),
+    "bump": (
+        lambda t: (
+            np.where(
+                np.abs(t - 1.2) < 0.9,
+                np.exp(-1.0 / np.maximum(1e-300, 1.0 - ((t - 1.2) / 0.9) ** 2)),
+                0.0,
+            )
+            * 5.0
+        ),
+        (),
+    ),
+    "piecewise": (lambda t: np.where(t < 1.1, np.cos(2.0 * t), -0.5 + 0.2 * t), (1.1,)),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLS))
+@pytest.mark.parametrize(
+    "model", [beam_model(1), beam_model(3), beam_model(5), modal_model()], ids=str
+)
+def test_matches_solve_ivp(model, name):
+    v, breaks = CONTROLS[name]
+    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    x0 = rng.standard_normal(model.n_states)
+    t0, t1 = 0.3, 2.1
+    times = np.array([0.3, 0.75, 1.1, 1.6, 2.1])
+    sim = simulate(model, v, x0, (t0, t1), times=times, breakpoints=breaks or None)
+    ref_final, ref_states = ode_reference(model, v, x0, t0, t1, t_eval=times, breaks=breaks)
+    scale = np.max(np.abs(ref_states))
+    assert np.max(np.abs(sim.x_final - ref_final)) <= 1e-10 * scale
+    assert np.max(np.abs(sim.x - ref_states)) <= 1e-10 * scale
+    assert sim.error_estimate <= 1e-13 * scale
+    np.testing.assert_array_equal(sim.t, times)
+    np.testing.assert_array_equal(sim.x[:, -1], sim.x_final)
+
+
+# -- closed forms ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("model", [beam_model(5), modal_model()], ids=str)
+@pytest.mark.parametrize("t0", [0.0, -1.25, 4.0])  # t0 + span exact
+def test_constant_input(model, t0):
+    a, span = 0.7, 2.5
+    sim = simulate(model, lambda t: np.full_like(t, a), np.zeros(model.n_states), (t0, t0 + span))
+    w, b = model.omega, model.b
+    q = b * a * (1 - np.cos(w * span)) / w**2
+    qd = b * a * np.sin(w * span) / w
+    expected = interleave(a * span**2 / 2, a * span, w * q, qd)
+    assert np.max(np.abs(sim.x_final - expected)) <= 20 * EPS * np.max(np.abs(expected))
+
+
+@pytest.mark.parametrize("model", [beam_model(4), modal_model()], ids=str)
+@pytest.mark.parametrize("mu", [0.37, 5.0, 33.0])
+def test_cosine_input(model, mu):
+    assert np.min(np.abs(model.omega - mu)) > 1.0  # resonance-free
+    times = np.linspace(0.0, 3.0, 7)
+    sim = simulate(model, lambda t: np.cos(mu * t), np.zeros(model.n_states), (0.0, 3.0), times)
+    for k, t in enumerate(times):
+        expected = exact_cosine_from_rest(model, mu, t)
+        assert np.max(np.abs(sim.x[:, k] - expected)) <= 1e-14 * max(1.0, 1.0 / mu**2)
+
+
+@pytest.mark.parametrize("model", [beam_model(5), modal_model()], ids=str)
+def test_zero_input_is_free_rotation(model):
+    rng = np.random.default_rng(7)
+    x0 = rng.standard_normal(model.n_states)
+    t0, t1 = -0.4, 3.3  # t1 - t0 is not a float: the simulator must use the exact span
+    sim = simulate(model, np.zeros_like, x0, (t0, t1))
+    with mpmath.workdps(40):
+        span = mpmath.mpf(t1) - mpmath.mpf(t0)
+        cos = np.array([float(mpmath.cos(mpmath.mpf(w) * span)) for w in model.omega])
+        sin = np.array([float(mpmath.sin(mpmath.mpf(w) * span)) for w in model.omega])
+        theta = float(mpmath.mpf(x0[0]) + mpmath.mpf(x0[1]) * span)
+    xi0, eta0 = x0[2::2], x0[3::2]
+    expected = interleave(theta, x0[1], xi0 * cos + eta0 * sin, -xi0 * sin + eta0 * cos)
+    assert np.max(np.abs(sim.x_final - expected)) <= 1e-14 * np.max(np.abs(x0))
+    assert sim.error_estimate == 0.0
+    free = free_response(model, x0, t1, t0)
+    assert np.max(np.abs(free - expected)) <= 1e-14 * np.max(np.abs(x0))
+    a, _ = system_matrices(model)
+    np.testing.assert_allclose(free, expm(a * (t1 - t0)) @ x0, rtol=0, atol=1e-12)
+
+
+def test_free_response_shapes_and_large_angles():
+    model = HubBeam.from_modal([1.0, 3.0e5], [0.5, 0.01])
+    x0 = np.array([0.1, -0.2, 0.3, 0.4, 0.5, -0.6])
+    t = np.array([[0.0, 1.0], [2.5, 10.0]])
+    out = free_response(model, x0, t)
+    assert out.shape == (6, 2, 2)
+    np.testing.assert_array_equal(out[:, 0, 0], x0)
+    with mpmath.workdps(40):
+        phase = mpmath.mpf(3.0e5) * mpmath.mpf(10.0)
+        xi = float(mpmath.mpf(0.5) * mpmath.cos(phase) + mpmath.mpf(-0.6) * mpmath.sin(phase))
+        eta = float(-mpmath.mpf(0.5) * mpmath.sin(phase) + mpmath.mpf(-0.6) * mpmath.cos(phase))
+    assert abs(out[4, 1, 1] - xi) <= 4 * EPS
+    assert abs(out[5, 1, 1] - eta) <= 4 * EPS
+
+
+# -- large frequencies ----------------------------------------------------------------------
+
+FAST = HubBeam.from_modal([1.0, 10.0, 1.0e3, 3.0e4, 1.0e5], [0.9, -0.3, 0.1, 0.05, 0.02])
+
+
+@pytest.mark.parametrize("t_span", [(0.0, 1.0), (0.5, 3.7), (-2.0, 8.0)])
+@pytest.mark.parametrize("rest", [True, False])
+def test_large_frequencies_polynomial(t_span, rest):
+    coeffs = [0.3, -1.0, 2.0, 0.7]
+    rng = np.random.default_rng(3)
+    x0 = np.zeros(FAST.n_states) if rest else rng.standard_normal(FAST.n_states)
+    sim = simulate(FAST, polynomial(coeffs), x0, t_span)
+    expected = exact_polynomial(FAST, coeffs, x0, *t_span)
+    err = np.abs(sim.x_final - expected)
+    assert np.max(err) <= 1e-15 * np.linalg.norm(expected) + 4 * EPS
+    # also relative to what the input can produce in each component (tiny for fast modes)
+    tt = np.linspace(*t_span, 1001)
+    scale = mode_scale(FAST, x0, np.max(np.abs(polynomial(coeffs)(tt))))
+    assert np.max(err / scale) <= 1e-12
+    assert sim.error_estimate <= 1e-14 * np.linalg.norm(expected)
+
+
+def test_two_hundred_beam_modes():
+    model = beam_model(200)
+    assert model.omega[-1] > 3.9e5
+    coeffs = [0.0, 1.0, -1.5, 0.6]
+    x0 = np.zeros(model.n_states)
+    sim = simulate(model, polynomial(coeffs), x0, (0.0, 1.0))
+    expected = exact_polynomial(model, coeffs, x0, 0.0, 1.0, dps=30)
+    err = np.abs(sim.x_final - expected)
+    assert np.max(err) <= 1e-15 * np.linalg.norm(expected)
+    scale = mode_scale(model, x0, 1.0)
+    assert np.max(err / scale) <= 1e-11
+    assert sim.error_estimate <= 1e-15 * np.linalg.norm(expected)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    n=st.integers(1, 4),
+    seed=st.integers(0, 2**32 - 1),
+    t0=st.floats(-5.0, 5.0),
+    span=st.floats(0.05, 6.0),
+    log_w=st.floats(-1.0, 4.0),
+)
+def test_polynomial_property(n, seed, t0, span, log_w):
+    rng = np.random.default_rng(seed)
+    omega = 10.0 ** (log_w + np.sort(rng.uniform(0.0, 1.0, n)) + np.arange(n) * 0.1)
+    b = rng.choice([-1.0, 1.0], n) * rng.uniform(0.05, 2.0, n)
+    model = HubBeam.from_modal(omega, b)
+    coeffs = rng.standard_normal(rng.integers(1, 6))
+    x0 = rng.standard_normal(model.n_states)
+    sim = simulate(model, polynomial(coeffs), x0, (t0, t0 + span))
+    expected = exact_polynomial(model, coeffs, x0, t0, t0 + span)
+    tt = np.linspace(t0, t0 + span, 501)
+    scale = mode_scale(model, x0, np.max(np.abs(polynomial(coeffs)(tt))))
+    assert np.max(np.abs(sim.x_final - expected) / scale) <= 1e-12
+    assert sim.error_estimate <= 1e-13 * np.max(scale)
+
+
+# -- high polynomial degree -----------------------------------------------------------------
+
+
+def test_degree_800_bump():
+    p = 400
+    model = beam_model(3)
+    sim = simulate(model, lambda t: (4.0 * t * (1.0 - t)) ** p, np.zeros(8), (0.0, 1.0))
+    with mpmath.workdps(30):
+        area = float(mpmath.beta(p + 1, p + 1) * mpmath.mpf(4) ** p)
+    assert abs(sim.x_final[1] - area) <= 1e-14 * area
+    assert abs(sim.x_final[0] - area / 2) <= 1e-14 * area  # int (1 - s) v, v symmetric
+    assert sim.error_estimate <= 1e-15
+
+
+def test_degree_800_bernstein():
+    deg = 800
+    rng = np.random.default_rng(11)
+    c = rng.standard_normal(deg + 1)
+    k = np.arange(deg + 1)
+    logc = gammaln(deg + 1) - gammaln(k + 1) - gammaln(deg - k + 1)
+
+    def v(t):
+        s = np.clip(t.ravel(), 1e-300, 1 - 1e-16)[:, None]
+        return (np.exp(logc + k * np.log(s) + (deg - k) * np.log1p(-s)) @ c).reshape(t.shape)
+
+    sim = simulate(beam_model(2), v, np.zeros(6), (0.0, 1.0))
+    assert abs(sim.x_final[1] - c.sum() / (deg + 1)) <= 1e-12
+    assert abs(sim.x_final[0] - np.sum(c * (deg + 1 - k)) / ((deg + 1) * (deg + 2))) <= 1e-12
+    assert sim.error_estimate <= 1e-13
+
+
+# -- output times, panels, error estimate ---------------------------------------------------
+
+
+def test_times_match_subinterval_runs():
+    model = beam_model(4)
+    v = CONTROLS["sin"][0]
+    x0 = np.random.default_rng(5).standard_normal(model.n_states)
+    times = np.array([0.5, 0.9, 1.7, 2.0, 3.2])
+    sim = simulate(model, v, x0, (0.2, 3.5), times=times)
+    edges = [0.2, *times, 3.5]
+    x = x0
+    for k, (lo, hi) in enumerate(itertools.pairwise(edges)):
+        x = simulate(model, v, x, (lo, hi)).x_final
+        if k < times.size:
+            np.testing.assert_allclose(sim.x[:, k], x, rtol=0, atol=1e-14 * np.max(np.abs(x)))
+    np.testing.assert_allclose(sim.x_final, x, rtol=0, atol=1e-14 * np.max(np.abs(x)))
+    assert sim.x.shape == (model.n_states, times.size)
+
+
+def test_default_times_are_the_span():
+    model = beam_model(2)
+    sim = simulate(model, np.cos, np.ones(6), (1.0, 2.0))
+    np.testing.assert_array_equal(sim.t, [1.0, 2.0])
+    np.testing.assert_array_equal(sim.x[:, 0], np.ones(6))
+    assert isinstance(sim, Simulation)
+    assert sim.panels >= sim_module.MIN_PANELS
+    assert sim.nodes_per_panel == 16
+
+
+def test_chunking_does_not_change_the_result(monkeypatch):
+    model = beam_model(6)
+    v = CONTROLS["piecewise"][0]
+    x0 = np.random.default_rng(2).standard_normal(model.n_states)
+    times = np.linspace(0.0, 2.0, 9)
+    big = simulate(model, v, x0, (0.0, 2.0), times=times, breakpoints=[1.1])
+    monkeypatch.setattr(sim_module, "_CHUNK_ELEMENTS", 97)
+    small = simulate(model, v, x0, (0.0, 2.0), times=times, breakpoints=[1.1])
+    np.testing.assert_allclose(small.x, big.x, rtol=0, atol=1e-14 * np.max(np.abs(big.x)))
+    assert small.panels == big.panels
+
+
+def test_error_estimate_flags_under_resolution():
+    model = beam_model(5)
+    v = lambda t: np.sin(3.0 * t) + np.cos(50.0 * t)  # noqa: E731
+    x0 = np.zeros(model.n_states)
+    ref = simulate(model, v, x0, (0.0, 2.0), panels=5000)
+    assert ref.error_estimate <= 1e-15
+    for panels in (1, 2, 4, 8, 16):
+        sim = simulate(model, v, x0, (0.0, 2.0), panels=panels)
+        actual = np.linalg.norm(sim.x_final - ref.x_final)
+        assert actual > 1e-12
+        assert sim.error_estimate >= actual
+        assert sim.panels == panels
+
+
+def test_unaligned_jump_is_flagged_and_breakpoints_fix_it():
+    model = beam_model(3)
+    v = lambda t: np.where(t < 0.7701, 1.0, -0.5)  # noqa: E731
+    x0 = np.zeros(model.n_states)
+    aligned = simulate(model, v, x0, (0.0, 2.0), breakpoints=[0.7701])
+    ref = ode_reference(model, v, x0, 0.0, 2.0, breaks=(0.7701,))
+    assert np.max(np.abs(aligned.x_final - ref)) <= 1e-10 * np.max(np.abs(ref))
+    assert aligned.error_estimate <= 1e-14
+    blind = simulate(model, v, x0, (0.0, 2.0))
+    actual = np.linalg.norm(blind.x_final - aligned.x_final)
+    assert actual > 1e-6
+    assert blind.error_estimate >= 0.5 * actual
+
+
+def test_terminal_error():
+    model = beam_model(2)
+    sim = simulate(model, np.sin, np.zeros(6), (0.0, 1.0))
+    x1 = sim.x_final + np.array([3.0, 4.0, 0, 0, 0, 0])
+    assert terminal_error(sim, x1) == pytest.approx(5.0, abs=1e-12)
+    assert sim.terminal_error(sim.x_final) == 0.0
+    with pytest.raises(ValueError, match="x1"):
+        terminal_error(sim, np.zeros(5))
+
+
+def test_result_is_frozen():
+    sim = simulate(beam_model(1), np.sin, np.zeros(4), (0.0, 1.0))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sim.panels = 3  # type: ignore[misc]
+    for arr in (sim.t, sim.x, sim.x_final):
+        with pytest.raises(ValueError):
+            arr[0] = 1.0
+
+
+# -- bad input ------------------------------------------------------------------------------
+
+MODEL = beam_model(2)
+X0 = np.zeros(6)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"x0": np.zeros(5)}, "x0"),
+        ({"x0": [0, 0, np.nan, 0, 0, 0]}, "x0"),
+        ({"x0": np.zeros((2, 3))}, "x0"),
+        ({"t_span": (1.0, 0.0)}, "t_span"),
+        ({"t_span": (1.0, 1.0)}, "t_span"),
+        ({"t_span": (0.0, np.inf)}, "t_span"),
+        ({"t_span": (0.0, np.nan)}, "t_span"),
+        ({"t_span": (0.0, 1.0, 2.0)}, "t_span"),
+        ({"t_span": 3.0}, "t_span"),
+        ({"t_span": ("a", "b")}, "t_span"),
+        ({"times": [0.5, 0.2]}, "times"),
+        ({"times": [0.5, 0.5]}, "times"),
+        ({"times": [-0.1, 0.5]}, "times"),
+        ({"times": [0.5, 1.5]}, "times"),
+        ({"times": [np.nan]}, "times"),
+        ({"times": []}, "times"),
+        ({"panels": 0}, "panels"),
+        ({"panels": 2.5}, "panels"),
+        ({"nodes_per_panel": 1}, "nodes_per_panel"),
+        ({"nodes_per_panel": 65}, "nodes_per_panel"),
+        ({"breakpoints": [0.0]}, "breakpoints"),
+        ({"breakpoints": [1.0]}, "breakpoints"),
+        ({"control": lambda t: 1.0}, "control"),
+        ({"control": lambda t: t[:-1]}, "control"),
+        ({"control": lambda t: np.full_like(t, np.nan)}, "control"),
+        ({"control": lambda t: np.where(t > 0.5, np.inf, 0.0)}, "control"),
+        ({"control": lambda t: t + 1j}, "control"),
+        ({"control": lambda t: np.array(["a"] * t.size)}, "control"),
+    ],
+)
+def test_bad_input_names_argument(kwargs, name):
+    args = {"model": MODEL, "control": np.sin, "x0": X0, "t_span": (0.0, 1.0), **kwargs}
+    with pytest.raises(ValueError, match=name):
+        simulate(**args)
+
+
+def test_bad_types():
+    with pytest.raises(TypeError, match="model"):
+        simulate("beam", np.sin, X0, (0.0, 1.0))
+    with pytest.raises(TypeError, match="control"):
+        simulate(MODEL, 1.0, X0, (0.0, 1.0))
+    with pytest.raises(ValueError, match="x0"):
+        free_response(MODEL, np.zeros(3), 1.0)
+    with pytest.raises(ValueError, match="t"):
+        free_response(MODEL, X0, [1.0, np.nan])
+
+
+def test_simulator_is_independent_of_the_steering_code():
+    """The verifier may use only the model, argument checks and errors."""
+    source = Path(sim_module.__file__).read_text()
+    allowed = {"_validate", "model", "errors"}
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom) and node.level > 0:
+            assert node.module in allowed or (
+                node.module is None and all(a.name in allowed for a in node.names)
+            ), ast.dump(node)
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            assert not node.module.startswith("hubbeam") or node.module in {
+                f"hubbeam.{m}" for m in allowed
+            }
+        if isinstance(node, ast.Import):
+            assert all(not a.name.startswith("hubbeam") for a in node.names)
+    assert math.isfinite(EPS)
