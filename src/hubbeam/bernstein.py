@@ -32,7 +32,7 @@ def elevate(c: np.ndarray) -> np.ndarray:
     c = np.asarray(c)
     n = c.shape[-1] - 1
     k = np.arange(1, n + 1) / (n + 1)
-    out = np.empty(c.shape[:-1] + (n + 2,), dtype=c.dtype)
+    out = np.empty((*c.shape[:-1], n + 2), dtype=c.dtype)
     out[..., 0] = c[..., 0]
     out[..., -1] = c[..., -1]
     out[..., 1:-1] = k * c[..., :-1] + (1.0 - k) * c[..., 1:]
@@ -62,7 +62,7 @@ def multiply_linear(c: np.ndarray, r0: complex, r1: complex) -> np.ndarray:
     n = c.shape[-1] - 1
     a, b = r0, r0 + r1  # the linear factor's Bernstein coefficients
     k = np.arange(n + 2)
-    out = np.zeros(c.shape[:-1] + (n + 2,), dtype=np.result_type(c, a, b))
+    out = np.zeros((*c.shape[:-1], n + 2), dtype=np.result_type(c, a, b))
     out[..., : n + 1] += (n + 1 - k[: n + 1]) * c * a
     out[..., 1:] += k[1:] * c * b
     return out / (n + 1)
@@ -83,11 +83,7 @@ def basis_matrix(n: int, tau: np.ndarray) -> np.ndarray:
     tau = np.clip(np.asarray(tau, dtype=float).ravel(), 0.0, 1.0)
     k = np.arange(n + 1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        logb = (
-            _log_binomials(n)
-            + k * np.log(tau)[:, None]
-            + (n - k) * np.log1p(-tau)[:, None]
-        )
+        logb = _log_binomials(n) + k * np.log(tau)[:, None] + (n - k) * np.log1p(-tau)[:, None]
     out = np.exp(logb)
     out[tau == 0.0] = (k == 0).astype(float)
     out[tau == 1.0] = (k == n).astype(float)
@@ -103,7 +99,7 @@ def evaluate(c: np.ndarray, tau: object) -> np.ndarray:
     c = np.asarray(c)
     t = np.asarray(tau, dtype=float)
     vals = basis_matrix(c.shape[-1] - 1, t) @ np.moveaxis(c, -1, 0).reshape(c.shape[-1], -1)
-    return np.moveaxis(vals.reshape((t.size,) + c.shape[:-1]), 0, -1).reshape(
+    return np.moveaxis(vals.reshape((t.size, *c.shape[:-1])), 0, -1).reshape(
         c.shape[:-1] + t.shape
     )
 

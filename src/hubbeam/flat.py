@@ -88,7 +88,9 @@ class Scalars:
 
 
 def scalars(be, omega: np.ndarray, b: np.ndarray, T: float) -> Scalars:
-    return Scalars([be.real(w) for w in omega], [be.real(c) for c in b], be.real(T), be.imag_unit())
+    return Scalars(
+        [be.real(w) for w in omega], [be.real(c) for c in b], be.real(T), be.imag_unit()
+    )
 
 
 def rigid_factors(be, sc: Scalars) -> list[Callable]:
@@ -189,7 +191,7 @@ def modal_state(be, sc: Scalars, j: int, s) -> list:
 
 
 def modal_flat(be, sc: Scalars, j: int, s, derivative: int):
-    """``(D + i w_j)^k s``: mode ``j``'s part of the k-th derivative of ``Y`` (times chat_j E_j)."""
+    """``(D + i w_j)^k s``: mode j's part of ``D^k Y`` (to be multiplied by chat_j E_j)."""
     p = s
     for _ in range(derivative):
         p = _shift(be, sc, j, p)
@@ -250,7 +252,7 @@ class ModalSeries:
         if self.modal is None or not self.modal.shape[1]:
             x = 2.0 * (flat - self.t0) / (self.t1 - self.t0) - 1.0
             vals = np.polynomial.chebyshev.chebval(np.clip(x, -1.0, 1.0), self.rigid)
-            return np.asarray(vals).reshape((k,) + t.shape)
+            return np.asarray(vals).reshape((k, *t.shape))
         out = np.empty((k, flat.size))
         chunk = 4096
         for a in range(0, flat.size, chunk):
@@ -266,4 +268,4 @@ class ModalSeries:
                 val = val + np.einsum("mn,mnk->mk", np.cos(phase), g_re)
                 val = val - np.einsum("mn,mnk->mk", np.sin(phase), g_im)
             out[:, a : a + chunk] = val.T
-        return out.reshape((k,) + t.shape)
+        return out.reshape((k, *t.shape))

@@ -175,13 +175,28 @@ class Maneuver:
         """``max |v(t)|`` on ``[t0, t1]``, sampled densely [rad/s^2]."""
         nodes, _ = self._quadrature
         grid = np.concatenate([[self.t0], nodes, [self.t1]])
-        return float(np.max(np.abs(self._control(grid)[0])))
+        return _refined_peak(lambda t: np.abs(self._control(t)[0]), grid)
 
     @cached_property
     def control_energy(self) -> float:
         """``int_{t0}^{t1} v(t)^2 dt`` [rad^2/s^3]."""
         nodes, weights = self._quadrature
         return float(weights @ self._control(nodes)[0] ** 2)
+
+
+def _refined_peak(f, grid: np.ndarray) -> float:
+    """``max f`` on the span of ``grid``: dense samples, then two local zooms at the top ones."""
+    vals = f(grid)
+    best = float(np.max(vals))
+    for i in np.argsort(vals)[-8:]:
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+        for _ in range(3):
+            fine = np.linspace(lo, hi, 65)
+            fv = f(fine)
+            k = int(np.argmax(fv))
+            best = max(best, float(fv[k]))
+            lo, hi = fine[max(k - 1, 0)], fine[min(k + 1, 64)]
+    return best
 
 
 def _free_flat(problem: Problem, t: np.ndarray, k: int) -> np.ndarray:

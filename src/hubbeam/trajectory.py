@@ -56,7 +56,7 @@ def free_motion(omega: np.ndarray, x0: np.ndarray, t0: float, t: np.ndarray) -> 
     """``exp(A (t - t0)) x0``: the hub coasts, each mode rotates in its ``(xi, eta)`` plane."""
     t = np.asarray(t, dtype=float)
     dt = t - t0
-    out = np.empty((x0.size,) + t.shape)
+    out = np.empty((x0.size, *t.shape))
     out[0] = x0[0] + x0[1] * dt
     out[1] = x0[1]
     phase = np.multiply.outer(omega, dt)

@@ -1,0 +1,395 @@
+"""Steering (Theorem 2): every plan is checked by integrating (2.1) independently.
+
+The library verifies each plan with :func:`hubbeam.simulate`; these tests check again with
+scipy's DOP853 on the matrices of the model, which shares nothing with either.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+
+import hubbeam
+from hubbeam import (
+    Beam,
+    FreeMotionBlend,
+    HubBeam,
+    MinimalPolynomial,
+    PrecisionError,
+    rest_to_rest,
+    simulate,
+    steer,
+)
+
+BEAM = Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5, hub_inertia=0.3)
+
+
+def dop853(model: HubBeam, control, x0, t0, t1, times=None) -> np.ndarray:
+    """The state at ``t1`` (or at ``times``) by scipy's DOP853 on x' = A x + b v."""
+    a, b = model.A, model.b_vector
+
+    def rhs(t, x):
+        return a @ x + b * float(control(np.array([t]))[0])
+
+    fast = float(np.max(model.omega))
+    sol = solve_ivp(
+        rhs,
+        (t0, t1),
+        np.asarray(x0, float),
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-13,
+        max_step=0.5 / fast,
+        t_eval=times,
+        dense_output=False,
+    )
+    assert sol.success
+    return sol.y[:, -1] if times is None else sol.y
+
+
+def rel_error(x, target, x0) -> float:
+    scale = max(np.linalg.norm(x0), np.linalg.norm(target))
+    return float(np.linalg.norm(x - target) / scale)
+
+
+def vibrating_start(model: HubBeam) -> np.ndarray:
+    """Every mode excited: q_j = 0.01/j^2, q_j' = 0.01 omega_j/j^2 (MATH.md section 7)."""
+    j = np.arange(1, model.n_modes + 1)
+    return model.state(0.0, 0.0, 0.01 / j**2, 0.01 * model.omega / j**2)
+
+
+# -- rest to rest -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
+@pytest.mark.parametrize("duration", [1.0, 2.5])
+def test_rest_to_rest_reaches_target(n, duration):
+    model = HubBeam(BEAM, n)
+    m = rest_to_rest(model, 1.0, duration, t0=0.7)
+    assert m.verification.passed
+    assert m.verification.terminal_error <= 1e-9
+    x1 = np.zeros(model.n_states)
+    x1[0] = 1.0
+    assert (
+        rel_error(dop853(model, m.control, np.zeros(model.n_states), 0.7, 0.7 + duration), x1, x1)
+        < 1e-9
+    )
+    assert m.trajectory.name == "minimal-polynomial"
+
+
+def test_rest_to_rest_control_is_polynomial_of_the_paper():
+    """For rest-to-rest data the control is v = D^2 prod(1 + D^2/w^2) [Theta I_tau(2N+2, 2N+2)].
+
+    Checked against the regularized incomplete beta function and its derivatives computed
+    by mpmath, independently of the Bernstein machinery.
+    """
+    mpmath = pytest.importorskip("mpmath")
+    mpmath.mp.dps = 40
+    model = HubBeam(BEAM, 2)
+    T, theta = 1.5, 0.8
+    m = rest_to_rest(model, theta, T)
+    a = 2 * model.n_modes + 2
+    w = [mpmath.mpf(float(x)) for x in model.omega]
+
+    def s(t):  # the transition in time t
+        return mpmath.betainc(a, a, 0, t / T, regularized=True)
+
+    # operator D^2 (1 + D^2/w1^2)(1 + D^2/w2^2) = D^2 + e1 D^4 + e2 D^6
+    e1 = 1 / w[0] ** 2 + 1 / w[1] ** 2
+    e2 = 1 / (w[0] ** 2 * w[1] ** 2)
+    for t in (0.1, 0.4, 0.75, 1.3):
+        tt = mpmath.mpf(t)
+        ref = theta * (
+            mpmath.diff(s, tt, 2) + e1 * mpmath.diff(s, tt, 4) + e2 * mpmath.diff(s, tt, 6)
+        )
+        assert abs(m.control(np.array([t]))[0] - float(ref)) <= 1e-9 * m.peak_control
+
+
+def test_rest_to_rest_needs_multiprecision_for_many_modes():
+    model = HubBeam(BEAM, 40)
+    m = rest_to_rest(model, 1.0, 1.0)
+    assert m.verification.terminal_error <= 1e-9
+    assert m.precision.startswith("arb")  # float64 alone does not reach 1e-9 here
+    assert m.verification.attempts[0][0] == "float64"
+    assert m.verification.attempts[0][1] > 1e-9
+
+
+# -- general boundary data -----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 8])
+def test_vibrating_start_to_rest(n):
+    model = HubBeam(BEAM, n)
+    x0 = vibrating_start(model)
+    x1 = model.state(1.0, 0.0)
+    m = steer(model, x0, x1, 0.5, 2.5)
+    assert m.trajectory.name == "free-motion-blend"
+    assert m.verification.terminal_error <= 1e-9
+    if n <= 3:
+        assert rel_error(dop853(model, m.control, x0, 0.5, 2.5), x1, x0) < 1e-9
+
+
+@pytest.mark.parametrize("n", [1, 2, 4, 7])
+def test_end_with_hub_moving(n):
+    model = HubBeam(BEAM, n)
+    x0 = model.state(0.2, 0.0)
+    x1 = model.state(1.0, 0.8)
+    m = steer(model, x0, x1, -1.0, 1.0)
+    assert m.verification.terminal_error <= 1e-9
+    if n <= 2:
+        assert rel_error(dop853(model, m.control, x0, -1.0, 1.0), x1, x0) < 1e-9
+
+
+def test_random_pairs_many_modes():
+    rng = np.random.default_rng(7)
+    model = HubBeam(BEAM, 12)
+    for _ in range(3):
+        x0 = rng.normal(size=model.n_states) * 0.1
+        x1 = rng.normal(size=model.n_states) * 0.1
+        m = steer(model, x0, x1, 3.0, 5.0)
+        assert m.verification.terminal_error <= 1e-9
+        again = simulate(model, m.control, x0, (3.0, 5.0)).x_final
+        assert rel_error(again, x1, x0) <= 1e-9
+
+
+def test_minimal_polynomial_for_general_data():
+    """The paper's polynomial stays available by name for any data, and is exact."""
+    model = HubBeam(BEAM, 2)
+    rng = np.random.default_rng(3)
+    x0 = rng.normal(size=model.n_states) * 0.1
+    x1 = rng.normal(size=model.n_states) * 0.1
+    m = steer(model, x0, x1, 0.0, 2.0, trajectory=MinimalPolynomial())
+    assert m.trajectory.name == "minimal-polynomial"
+    assert rel_error(dop853(model, m.control, x0, 0.0, 2.0), x1, x0) < 1e-9
+    blend = steer(model, x0, x1, 0.0, 2.0, trajectory=FreeMotionBlend())
+    assert rel_error(dop853(model, blend.control, x0, 0.0, 2.0), x1, x0) < 1e-9
+
+
+def test_blend_control_scales_with_the_state():
+    """Minimal polynomial control explodes for a vibrating start; the blend does not."""
+    model = HubBeam(BEAM, 5)
+    x0 = vibrating_start(model)
+    x1 = model.state(0.0, 0.0)
+    blend = steer(model, x0, x1, 0.0, 2.0)
+    poly = steer(model, x0, x1, 0.0, 2.0, trajectory=MinimalPolynomial(), rtol=1e-6)
+    assert poly.peak_control > 100 * blend.peak_control
+    # halving the data halves the blend's control (linearity in the boundary data)
+    half = steer(model, 0.5 * x0, x1, 0.0, 2.0)
+    t = np.linspace(0.0, 2.0, 101)
+    np.testing.assert_allclose(
+        half.control(t), 0.5 * blend.control(t), atol=1e-9 * blend.peak_control
+    )
+
+
+# -- the planned state and the physical outputs ---------------------------------------------
+
+
+def _check_state_solves_ode(model: HubBeam, m) -> None:
+    """x(tb) - x(ta) = int_ta^tb (A x + b v) dt on interior intervals (Gauss-Legendre)."""
+    g, w = np.polynomial.legendre.leggauss(40)
+    edges = np.linspace(m.t0, m.t1, 9)
+    panels = 400
+    for ta, tb in itertools.pairwise(edges):
+        sub = np.linspace(ta, tb, panels + 1)
+        h = np.diff(sub)
+        nodes = (sub[:-1, None] + 0.5 * h[:, None] * (g + 1)).ravel()
+        weights = (0.5 * h[:, None] * w).ravel()
+        rhs = model.A @ m.state(nodes) + np.outer(model.b_vector, m.control(nodes))
+        lhs = m.state(np.array([tb]))[:, 0] - m.state(np.array([ta]))[:, 0]
+        scale = np.max(np.abs(rhs)) * (tb - ta) + np.max(np.abs(m.x0)) + np.max(np.abs(m.x1))
+        assert np.max(np.abs(rhs @ weights - lhs)) <= 1e-10 * scale
+
+
+@pytest.mark.parametrize("kind", ["rest", "vibrating", "random"])
+def test_planned_state(kind):
+    model = HubBeam(BEAM, 4)
+    rng = np.random.default_rng(11)
+    if kind == "rest":
+        x0, x1 = model.state(0.0), model.state(1.0)
+    elif kind == "vibrating":
+        x0, x1 = vibrating_start(model), model.state(0.5, 0.2)
+    else:
+        x0, x1 = rng.normal(size=model.n_states) * 0.1, rng.normal(size=model.n_states) * 0.1
+    m = steer(model, x0, x1, 1.0, 3.0)
+    ends = m.state(np.array([1.0, 3.0]))
+    np.testing.assert_allclose(ends[:, 0], x0, atol=1e-11 * np.max(np.abs(x0)) + 1e-13)
+    np.testing.assert_allclose(ends[:, 1], x1, atol=1e-9 * max(np.max(np.abs(x1)), 1e-3))
+    times = np.linspace(1.0, 3.0, 9)
+    sim = simulate(model, m.control, x0, (1.0, 3.0), times=times)
+    np.testing.assert_allclose(m.state(times), sim.x, atol=1e-9 * np.max(np.abs(sim.x)))
+    _check_state_solves_ode(model, m)
+
+
+def test_flat_output_endpoints_are_phi_x():
+    """y^(k)(t_i) = (Phi x_i)_k / c0 with h = (1, 0, chat_1, 0, ...), in float64 for N = 2."""
+    model = HubBeam(BEAM, 2)
+    w, b = model.omega, model.b
+    chat = np.array(
+        [
+            -1
+            / (w[j] * b[j])
+            * np.prod([w[i] ** 2 / (w[i] ** 2 - w[j] ** 2) for i in range(2) if i != j])
+            for j in range(2)
+        ]
+    )
+    h = np.zeros(model.n_states)
+    h[0] = 1.0
+    h[2::2] = chat
+    rng = np.random.default_rng(5)
+    x0 = rng.normal(size=model.n_states) * 0.1
+    x1 = rng.normal(size=model.n_states) * 0.1
+    m = steer(model, x0, x1, 0.0, 1.5)
+    row = h.copy()
+    for k in range(2 * model.n_modes + 2):
+        got = m.flat_output(np.array([0.0, 1.5]), derivative=k)
+        want = np.array([row @ x0, row @ x1])
+        assert np.allclose(got, want, rtol=1e-8, atol=1e-9 * np.max(np.abs(want))), k
+        row = row @ model.A
+
+
+def test_physical_outputs_along_the_plan():
+    model = HubBeam(BEAM, 3)
+    m = rest_to_rest(model, 0.5, 2.0)
+    t = np.linspace(0.0, 2.0, 201)
+    x = m.state(t)
+    np.testing.assert_allclose(m.torque(t), model.torque(m.control(t), x))
+    np.testing.assert_allclose(m.tip_deflection(t), model.tip_deflection(x))
+    np.testing.assert_allclose(m.root_moment(t), model.root_moment(x))
+    # the hub rate at the end is zero and theta reaches the angle
+    assert abs(x[0, -1] - 0.5) < 1e-9 and abs(x[1, -1]) < 1e-9
+
+
+def test_peak_and_energy_against_dense_sampling():
+    model = HubBeam(BEAM, 3)
+    m = steer(model, vibrating_start(model), model.state(1.0), 0.0, 2.0)
+    t = np.linspace(0.0, 2.0, 200_001)
+    v = m.control(t)
+    assert m.peak_control >= np.max(np.abs(v)) * (1 - 1e-6)
+    assert m.peak_control <= np.max(np.abs(v)) * (1 + 1e-3)
+    assert m.control_energy == pytest.approx(np.trapezoid(v**2, t), rel=1e-6)
+
+
+# -- property tests on random controllable systems -----------------------------------------
+
+
+@st.composite
+def systems(draw):
+    n = draw(st.integers(1, 6))
+    # well-posed problems: the slowest mode turns at least ~1/2 period and the modes are
+    # distinguishable within the interval (otherwise the exact control is legitimately
+    # enormous and float64 cannot verify it; that case raises PrecisionError, tested below)
+    gaps = draw(st.lists(st.floats(1.0, 6.0), min_size=n, max_size=n))
+    omega = 1.0 + np.cumsum(gaps)
+    signs = draw(st.lists(st.sampled_from([-1.0, 1.0]), min_size=n, max_size=n))
+    mags = draw(st.lists(st.floats(0.05, 2.0), min_size=n, max_size=n))
+    b = np.array(signs) * np.array(mags)
+    model = HubBeam.from_modal(omega, b)
+    seed = draw(st.integers(0, 2**31 - 1))
+    t0 = draw(st.floats(-5.0, 5.0))
+    T = draw(st.floats(1.5, 4.0))
+    return model, seed, t0, T
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(systems())
+def test_random_systems_random_data(case):
+    model, seed, t0, T = case
+    rng = np.random.default_rng(seed)
+    x0 = rng.normal(size=model.n_states)
+    x1 = rng.normal(size=model.n_states)
+    m = steer(model, x0, x1, t0, t0 + T)
+    assert m.verification.terminal_error <= 1e-9
+    if model.n_modes <= 3:
+        assert rel_error(dop853(model, m.control, x0, t0, t0 + T), x1, x0) < 1e-8
+
+
+# -- precision and errors -----------------------------------------------------------------
+
+
+def test_forced_precision_agrees_with_float64():
+    model = HubBeam(BEAM, 6)
+    x0 = vibrating_start(model)
+    x1 = model.state(1.0)
+    a = steer(model, x0, x1, 0.0, 2.0, precision="float64")
+    b = steer(model, x0, x1, 0.0, 2.0, precision=512)
+    assert a.precision == "float64" and b.precision == "arb512"
+    t = np.linspace(0.0, 2.0, 333)
+    np.testing.assert_allclose(a.control(t), b.control(t), atol=1e-10 * b.peak_control)
+
+
+def test_unreachable_tolerance_raises_with_advice():
+    model = HubBeam(BEAM, 3)
+    with pytest.raises(PrecisionError) as info:
+        rest_to_rest(model, 1.0, 1.0, rtol=1e-17)
+    msg = str(info.value)
+    assert "rtol" in msg and "fewer modes" in msg
+    assert info.value.reached is not None and info.value.reached > 1e-17
+
+
+def test_ill_posed_problem_raises_instead_of_returning_garbage():
+    """Two slow, close modes and a short interval: the exact control is ~1e8, and float64
+    cannot verify its effect to 1e-9. The plan is refused, with the numbers."""
+    model = HubBeam.from_modal([0.8125, 1.3125], [-0.5, -1.0])
+    rng = np.random.default_rng(0)
+    x0, x1 = rng.normal(size=6), rng.normal(size=6)
+    with pytest.raises(PrecisionError, match="does not meet"):
+        steer(model, x0, x1, 0.0, 0.5)
+    loose = steer(model, x0, x1, 0.0, 0.5, rtol=1e-6)
+    assert loose.peak_control > 1e6
+    assert rel_error(dop853(model, loose.control, x0, 0.0, 0.5), x1, x0) < 1e-6
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"x0": np.zeros(3)}, "x0"),
+        ({"x1": np.zeros(9)}, "x1"),
+        ({"x0": np.full(6, np.nan)}, "x0"),
+        ({"t1": 0.0}, "t1"),
+        ({"t1": -1.0}, "t1"),
+        ({"t0": np.inf}, "t0"),
+        ({"t1": np.nan}, "t1"),
+        ({"rtol": 0.0}, "rtol"),
+        ({"rtol": 1.0}, "rtol"),
+        ({"rtol": np.nan}, "rtol"),
+        ({"precision": "quad"}, "precision"),
+        ({"precision": 10}, "precision"),
+    ],
+)
+def test_bad_arguments(kwargs, name):
+    model = HubBeam(BEAM, 2)
+    args = {"x0": np.zeros(6), "x1": model.state(1.0), "t0": 0.0, "t1": 1.0}
+    args.update(kwargs)
+    extra = {k: args.pop(k) for k in ("rtol", "precision") if k in args}
+    with pytest.raises(ValueError, match=name):
+        steer(model, args["x0"], args["x1"], args["t0"], args["t1"], **extra)
+
+
+def test_bad_rest_to_rest_arguments():
+    model = HubBeam(BEAM, 2)
+    with pytest.raises(ValueError, match="duration"):
+        rest_to_rest(model, 1.0, 0.0)
+    with pytest.raises(ValueError, match="angle"):
+        rest_to_rest(model, float("nan"), 1.0)
+    with pytest.raises(TypeError, match="HubBeam"):
+        rest_to_rest(BEAM, 1.0, 1.0)
+    with pytest.raises(TypeError, match="trajectory"):
+        steer(model, np.zeros(6), model.state(1.0), 0.0, 1.0, trajectory=object())
+
+
+def test_times_outside_the_interval_are_rejected():
+    m = rest_to_rest(HubBeam(BEAM, 1), 1.0, 1.0)
+    with pytest.raises(ValueError, match="t must lie"):
+        m.control(np.array([1.5]))
+    # the endpoints themselves are fine (the minimal polynomial's v jumps there: v(t0) != 0)
+    assert np.all(np.isfinite(m.control(np.array([0.0, 1.0]))))
+
+
+def test_public_api_is_exported():
+    for name in ("steer", "rest_to_rest", "Maneuver", "simulate", "HubBeam", "Beam"):
+        assert hasattr(hubbeam, name)
