@@ -58,6 +58,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import itertools
 import json
 import math
 import os
@@ -481,7 +482,9 @@ def _plan_gramian(model: HubBeam, x0, x1, t0: float, t1: float) -> _Plan:
 
 def _plan_shaped(model, angle, duration, t0, kind: str, profile: str) -> _Plan:
     s = shaped_rest_to_rest(model, angle, duration, t0=t0, shaper=kind, profile=profile)
-    bp = s.breakpoints if profile == "bang-bang" else None
+    # a bang-bang command jumps at every breakpoint: the simulator needs them all as panel
+    # edges. The smooth one only has jumps in v''' there; align them when they are few.
+    bp = s.breakpoints if profile == "bang-bang" or s.breakpoints.size <= 2048 else None
     return _Plan(
         control=s.control,
         t0=s.t0,
@@ -557,7 +560,7 @@ def _control_stats(plan: _Plan, wmax: float) -> tuple[float, float]:
     h = min(T / 400.0, 4.0 / wmax)
     g, w = np.polynomial.legendre.leggauss(12)
     pieces = []
-    for a, c in zip(edges[:-1], edges[1:], strict=True):
+    for a, c in itertools.pairwise(edges):
         m = max(1, math.ceil((c - a) / h))
         pieces.append(np.linspace(a, c, m + 1)[:-1])
     pieces.append(edges[-1:])

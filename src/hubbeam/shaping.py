@@ -30,6 +30,7 @@ Two base profiles are offered, both reaching exactly the requested angle at rest
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Iterable
@@ -438,7 +439,7 @@ def _smooth_stats(ctrl: ShapedControl) -> tuple[float, float]:
     # each piece is a trigonometric polynomial of period D/2 at most; split long pieces
     D = ctrl.duration
     pieces = []
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
+    for a, b in itertools.pairwise(edges):
         m = max(1, math.ceil((b - a) / (D / 16)))
         pieces.append(np.linspace(a, b, m + 1))
     grid = np.unique(np.concatenate(pieces))
