@@ -1,0 +1,435 @@
+"""The command line, run as ``python -m hubbeam`` in a subprocess, against the library."""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import io
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hubbeam import cli
+from hubbeam.beam import lab_arm
+from hubbeam.beamfile import example_path, load_beam
+from hubbeam.errors import PrecisionError
+from hubbeam.io import read_maneuver, read_trajectory
+from hubbeam.model import HubBeam
+from hubbeam.simulate import simulate
+from hubbeam.steer import rest_to_rest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+PNGS = ("hub.png", "control.png", "tip.png", "shapes.png")
+
+
+def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    return subprocess.run(
+        [sys.executable, "-m", "hubbeam", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+
+
+def call(*args: str) -> int:
+    """Run ``hubbeam`` in this process (fast); argparse's exit becomes the return code."""
+    try:
+        return cli.main(list(args))
+    except SystemExit as exc:
+        return int(exc.code)
+
+
+def png_size(path: Path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def relative_error(model, maneuver) -> float:
+    """A fresh, independent verification of a maneuver (as steer defines it)."""
+    sim = simulate(model, maneuver.control, maneuver.x0, (maneuver.t0, maneuver.t1))
+    scale = max(np.linalg.norm(maneuver.x0), np.linalg.norm(maneuver.x1))
+    return float(np.linalg.norm(sim.x_final - maneuver.x1) / scale)
+
+
+def same_order(a: float, b: float, floor: float = 1e-13) -> bool:
+    """Two error measurements agree within a factor 10 (both at round-off counts as equal)."""
+    return max(a, floor) <= 10 * max(b, floor) and max(b, floor) <= 10 * max(a, floor)
+
+
+# -- slew ---------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def slew(tmp_path_factory):
+    cwd = tmp_path_factory.mktemp("slew")
+    proc = run("slew", "--modes", "2", "--angle", "60", "--time", "1.5", cwd=cwd)
+    return proc, cwd / "hubbeam-out" / "lab-arm"
+
+
+def test_slew_succeeds_quietly(slew):
+    proc, out = slew
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""  # no progress bar in a pipe, no warnings
+    text = proc.stdout
+    for words in (
+        "modal frequencies",
+        "Hz",
+        "peak hub torque",
+        "N m",
+        "peak root moment",
+        "peak tip deflection",
+        "control energy",
+        "terminal error",
+        "precision",
+        "float64",
+    ):
+        assert words in text
+    assert len(text.splitlines()) <= 12
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["maneuver.json", "trajectory.csv", "beam.toml", *PNGS]
+    )
+    assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no temp dirs
+
+
+def test_slew_json_agrees_with_a_fresh_verification(slew):
+    _, out = slew
+    doc = json.loads((out / "maneuver.json").read_text())
+    assert doc["schema"] == "hubbeam.maneuver" and doc["schema_version"] == 1
+    assert doc["command"] == "slew"
+    assert doc["inputs"]["angle_deg"] == 60.0 and doc["inputs"]["time"] == 1.5
+    assert doc["beam"]["name"] == "lab-arm" and doc["beam"]["EI"] == lab_arm().EI
+    model = HubBeam(lab_arm(), 2)
+    np.testing.assert_array_equal(doc["modal"]["omega"], model.omega)
+    np.testing.assert_array_equal(doc["modal"]["coupling"], model.b)
+    assert doc["maneuver"]["end"]["theta"] == pytest.approx(math.radians(60), abs=0)
+    ver = doc["verification"]
+    assert ver["terminal_error"] <= ver["rtol"] == 1e-9
+    m = rest_to_rest(model, math.radians(60), 1.5)
+    fresh = relative_error(model, m)
+    assert same_order(ver["terminal_error"], fresh), (ver["terminal_error"], fresh)
+    assert doc["results"]["control_energy"] == pytest.approx(m.control_energy, rel=1e-12)
+    assert doc["results"]["peak_control"] == pytest.approx(m.peak_control, rel=1e-12)
+    # the summary printed what the file holds
+    stdout = slew[0].stdout
+    assert f"{ver['terminal_error']:.2e}" in stdout
+    assert f"{doc['results']['peak_torque']:.4g} N m" in stdout
+
+
+def test_slew_csv_equals_the_library(slew):
+    _, out = slew
+    with (out / "trajectory.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    header = rows[0]
+    assert header == [
+        "t",
+        "v",
+        "torque",
+        "theta",
+        "theta_dot",
+        "tip_deflection",
+        "root_moment",
+        "q_1",
+        "q_2",
+        "qdot_1",
+        "qdot_2",
+    ]
+    data = np.array(rows[1:], dtype=float)
+    t = data[:, 0]
+    assert t[0] == 0.0 and t[-1] == 1.5 and np.all(np.diff(t) > 0)
+    model = HubBeam(lab_arm(), 2)
+    m = rest_to_rest(model, math.radians(60), 1.5)
+    x = m.state(t)
+    theta, rate, q, qdot = model.physical(x)
+    expected = np.column_stack(
+        [
+            t,
+            m.control(t),
+            m.torque(t),
+            theta,
+            rate,
+            m.tip_deflection(t),
+            m.root_moment(t),
+            q.T,
+            qdot.T,
+        ]
+    )
+    np.testing.assert_allclose(data, expected, rtol=1e-12, atol=1e-15)
+    # the planned states in the file obey (2.1): simulate the control to the same times
+    sim = simulate(model, m.control, m.x0, (m.t0, m.t1), times=t[::50])
+    np.testing.assert_allclose(x[:, ::50], sim.x, rtol=0, atol=1e-9 * np.abs(x).max())
+    # peaks in the JSON are those of the file
+    doc = json.loads((out / "maneuver.json").read_text())
+    assert doc["results"]["peak_torque"] == np.abs(data[:, 2]).max()
+    assert doc["results"]["peak_tip_deflection"] == np.abs(data[:, 5]).max()
+    assert doc["results"]["peak_root_moment"] == np.abs(data[:, 6]).max()
+    assert doc["results"]["samples"] == len(t)
+    back = read_trajectory(out / "trajectory.csv")
+    np.testing.assert_array_equal(back.table(), data)
+
+
+def test_slew_figures_are_pngs_of_the_promised_size(slew):
+    _, out = slew
+    for name in PNGS:
+        p = out / name
+        assert p.stat().st_size > 10_000, name
+        assert png_size(p) == (800, 500), name
+
+
+def test_slew_reads_back(slew):
+    _, out = slew
+    rec = read_maneuver(out / "maneuver.json")
+    assert rec.beam == lab_arm() and rec.model.n_modes == 2
+    assert (rec.t0, rec.t1) == (0.0, 1.5)
+    m = rec.replan()
+    assert m.trajectory.name == rec.trajectory
+    t = np.linspace(0, 1.5, 7)
+    ref = rest_to_rest(HubBeam(lab_arm(), 2), math.radians(60), 1.5)
+    np.testing.assert_array_equal(m.control(t), ref.control(t))
+    assert load_beam(out / "beam.toml") == lab_arm()
+
+
+def test_existing_output_needs_force(tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "mine.txt").write_text("keep")
+    proc = run("slew", "--modes", "1", "--out", str(out), cwd=tmp_path)
+    assert proc.returncode == 2
+    assert "exists" in proc.stderr and "--force" in proc.stderr
+    assert "Traceback" not in proc.stderr and proc.stdout == ""
+    assert [p.name for p in out.iterdir()] == ["mine.txt"]
+    assert call("slew", "--modes", "1", "--out", str(out), "--force") == 0
+    assert (out / "maneuver.json").exists() and not (out / "mine.txt").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
+
+
+def test_slew_with_beam_file_and_animation(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(cli, "ANIMATION_FRAMES", 6)  # the real 60 frames take ~15 s here
+    monkeypatch.chdir(tmp_path)
+    beam = tmp_path / "short.toml"
+    beam.write_text(
+        'name = "short"\nlength = 0.5\nEI = 10.0\nrho = 0.4\noffset = 0.1\nhub_inertia = 0.05\n'
+    )
+    assert call("slew", "--beam", str(beam), "--modes", "1", "--animate") == 0
+    assert "beam.gif" in capsys.readouterr().out
+    out = tmp_path / "hubbeam-out" / "short"
+    gif = (out / "beam.gif").read_bytes()
+    assert gif[:6] == b"GIF89a" and len(gif) > 10_000
+    size = int.from_bytes(gif[6:8], "little"), int.from_bytes(gif[8:10], "little")
+    assert size == (720, 320)
+    doc = json.loads((out / "maneuver.json").read_text())
+    assert doc["beam"]["length"] == 0.5 and doc["files"]["animation"] == "beam.gif"
+    assert doc["inputs"]["beam_file"] == str(beam)
+    for name in PNGS:
+        assert png_size(out / name) == (800, 500)
+
+
+# -- steer --------------------------------------------------------------------------------
+
+
+def test_steer_vibrating_start_to_rest(tmp_path):
+    start, end = EXAMPLES / "vibrating_start.json", EXAMPLES / "rest_at_45deg.json"
+    proc = run(
+        "steer", "--from", str(start), "--to", str(end), "--t0", "0.5", "--time", "1.5",
+        "--modes", "2", "--out", "o", cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+    doc = json.loads((tmp_path / "o" / "maneuver.json").read_text())
+    assert doc["command"] == "steer"
+    assert (doc["maneuver"]["t0"], doc["maneuver"]["t1"]) == (0.5, 2.0)
+    given = json.loads(start.read_text())
+    np.testing.assert_array_equal(doc["maneuver"]["start"]["q"], given["q"])
+    np.testing.assert_array_equal(doc["maneuver"]["start"]["qdot"], given["qdot"])
+    assert doc["maneuver"]["end"]["theta_deg"] == pytest.approx(45.0, rel=1e-15)
+    rec = read_maneuver(tmp_path / "o")
+    fresh = relative_error(rec.model, rec.replan())
+    assert same_order(doc["verification"]["terminal_error"], fresh)
+    for name in PNGS:
+        assert png_size(tmp_path / "o" / name) == (800, 500)
+
+
+def test_steer_profile_to_moving_end(tmp_path):
+    start, end = EXAMPLES / "bent_start.json", EXAMPLES / "moving_end.json"
+    proc = run(
+        "steer", "--from", str(start), "--to", str(end), "--t1", "2", "--modes", "3",
+        "--out", "o", cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((tmp_path / "o" / "maneuver.json").read_text())
+    model = HubBeam(lab_arm(), 3)
+    prof = json.loads(start.read_text())["profile"]
+    q, _ = model.project(prof["positions"], prof["deflection"], prof["rate"])
+    np.testing.assert_allclose(doc["maneuver"]["start"]["q"], q, rtol=1e-15)
+    assert doc["maneuver"]["end"]["rate"] == pytest.approx(math.radians(30), rel=1e-15)
+    data = read_trajectory(tmp_path / "o" / "trajectory.csv")
+    assert data.theta_dot[-1] == pytest.approx(math.radians(30), rel=1e-8)
+    assert doc["verification"]["terminal_error"] <= 1e-9
+
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (["--t0", "1", "--t1", "1"], "--t1"),
+        (["--modes", "1"], "'q' has 2 modal values but the model has 1 modes"),
+    ],
+)
+def test_steer_bad_input(tmp_path, monkeypatch, capsys, extra, words):
+    monkeypatch.chdir(tmp_path)
+    start, end = EXAMPLES / "vibrating_start.json", EXAMPLES / "rest_at_45deg.json"
+    assert call("steer", "--from", str(start), "--to", str(end), *extra) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err
+    assert not (tmp_path / "hubbeam-out").exists()
+
+
+def test_steer_missing_state_file(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert call("steer", "--from", "nope.json", "--to", "nope.json") == 2
+    assert "nope.json: file not found" in capsys.readouterr().err
+
+
+# -- modes --------------------------------------------------------------------------------
+
+
+def test_modes_table(tmp_path):
+    proc = run("modes", "-n", "3", "--beam", str(example_path()), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    rows = [line.split() for line in proc.stdout.splitlines() if line[:4].strip().isdigit()]
+    m = lab_arm().modes(3)
+    assert [int(r[0]) for r in rows] == [1, 2, 3]
+    np.testing.assert_allclose([float(r[1]) for r in rows], m.roots, rtol=1e-14)
+    np.testing.assert_allclose([float(r[2]) for r in rows], m.frequencies, rtol=1e-7)
+    np.testing.assert_allclose([float(r[3]) for r in rows], m.frequencies_hz, rtol=1e-6)
+    np.testing.assert_allclose([float(r[4]) for r in rows], m.coupling, rtol=1e-6)
+    assert "rad/s" in proc.stdout and "Hz" in proc.stdout
+
+
+def test_modes_default_is_six_modes_of_the_lab_arm(capsys):
+    assert call("modes") == 0
+    out = capsys.readouterr().out
+    assert "lab-arm" in out
+    assert sum(line[:4].strip().isdigit() for line in out.splitlines()) == 6
+
+
+# -- bad input: exit code 2, a message naming the problem, no traceback --------------------
+
+GOOD = 'name = "b"\nlength = 1.0\nEI = 10.0\nrho = 0.5\nhub_inertia = 0.1\n'
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        (GOOD.replace("EI = 10.0\n", ""), "missing key 'EI'"),
+        (GOOD.replace("rho = 0.5", "rho = -0.5"), "'rho' must be positive"),
+        (GOOD + "colour = 3\n", "unknown key 'colour'"),
+        (GOOD.replace("= 1.0", "= one"), "invalid TOML"),
+    ],
+)
+@pytest.mark.parametrize("command", ["slew", "modes"])
+def test_bad_beam_file(tmp_path, monkeypatch, capsys, text, words, command):
+    monkeypatch.chdir(tmp_path)
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    assert call(command, "--beam", str(p)) == 2
+    err = capsys.readouterr().err
+    assert str(p) in err and words in err
+    assert err.startswith("hubbeam: error:") and "Traceback" not in err
+    assert not (tmp_path / "hubbeam-out").exists()
+
+
+def test_bad_beam_file_in_a_subprocess(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text(GOOD.replace("rho = 0.5", "rho = -0.5"))
+    proc = run("slew", "--beam", str(p), cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr == f"hubbeam: error: {p}: 'rho' must be positive [kg/m], got -0.5\n"
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["slew", "--time", "-1"],
+        ["slew", "--time", "0"],
+        ["slew", "--angle", "abc"],
+        ["slew", "--angle", "nan"],
+        ["slew", "--modes", "0"],
+        ["slew", "--beam", "missing.toml"],
+        ["modes", "-n", "0"],
+        ["steer", "--from", "a.json"],
+        ["steer", "--from", "a.json", "--to", "b.json", "--time", "1", "--t1", "2"],
+        ["nonsense"],
+        [],
+    ],
+)
+def test_bad_usage_exits_2(tmp_path, monkeypatch, capsys, args):
+    monkeypatch.chdir(tmp_path)
+    assert call(*args) == 2
+    err = capsys.readouterr().err
+    assert err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_usage_in_a_subprocess(tmp_path):
+    proc = run("slew", "--time", "-1", cwd=tmp_path)
+    assert proc.returncode == 2
+    assert "--time: must be positive" in proc.stderr and "usage:" in proc.stderr
+
+
+def test_help(tmp_path):
+    proc = run("--help", cwd=tmp_path)
+    assert proc.returncode == 0
+    for command in ("slew", "steer", "modes"):
+        assert command in proc.stdout
+
+
+# -- in process: exit code 1 and the progress bar -----------------------------------------
+
+
+def test_precision_failure_exits_1(tmp_path, monkeypatch, capsys):
+    def fail(*args, **kw):
+        raise PrecisionError("the verified terminal error 1e-3 does not meet rtol=1e-9")
+
+    monkeypatch.setattr(importlib.import_module("hubbeam.steer"), "rest_to_rest", fail)
+    out = tmp_path / "o"
+    assert cli.main(["slew", "--modes", "1", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "does not meet rtol" in err and err.startswith("hubbeam: error:")
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+class FakeTTY(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bar_only_on_a_terminal():
+    tty = FakeTTY()
+    bar = cli.Progress(tty)
+    bar(0.5, "planning")
+    assert "50%" in tty.getvalue() and "planning" in tty.getvalue()
+    assert tty.getvalue().startswith("\r[") and "\n" not in tty.getvalue()
+    bar.clear()
+    assert tty.getvalue().endswith("\r")
+    pipe = io.StringIO()
+    quiet = cli.Progress(pipe)
+    quiet(0.5, "planning")
+    quiet.clear()
+    assert pipe.getvalue() == ""
+
+
+def test_progress_bar_drawn_during_slew(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sys, "stderr", FakeTTY())
+    assert cli.main(["slew", "--modes", "1", "--out", str(tmp_path / "o")]) == 0
+    drawn = sys.stderr.getvalue()
+    assert "planning" in drawn and "figures" in drawn and drawn.endswith("\r")
+    assert "terminal error" in capsys.readouterr().out
