@@ -1,0 +1,145 @@
+"""The comparison runs end to end on a small case and reports every method honestly."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hubbeam.beam import lab_arm
+from hubbeam.compare import METHODS, Comparison, compare, compare_main
+from hubbeam.model import HubBeam
+
+ERRORS = [-0.1, 0.0, 0.1]
+
+
+@pytest.fixture(scope="module")
+def small() -> Comparison:
+    return compare(
+        lab_arm(), math.pi / 2, 2.0, 2, truth_modes=10, frequency_errors=ERRORS, samples=401
+    )
+
+
+def test_every_method_has_a_row(small):
+    assert [r.method for r in small.rows] == list(METHODS)
+    for r in small.rows:
+        if r.method == "python-control":
+            assert r.status in ("ok", "raised", "unavailable")
+        else:
+            assert r.ok, r.message
+
+
+def test_each_method_reaches_its_claim(small):
+    for name in ("hubbeam", "gramian", "zv", "zvd"):
+        r = small.row(name)
+        assert r.terminal_error <= 1e-9, name
+        assert len(r.sensitivity) == len(ERRORS)
+        # e = 0 is the nominal truth: the same number from the combined simulation
+        assert r.sensitivity[1] == pytest.approx(r.residual_energy, rel=1e-6, abs=1e-30)
+        assert r.peak_control > 0 and r.control_energy > 0 and r.peak_torque > 0
+    model = HubBeam(lab_arm(), 2)
+    zv, zvd = small.row("zv"), small.row("zvd")
+    assert zv.extension == pytest.approx(sum(math.pi / w for w in model.omega))
+    assert zvd.extension == pytest.approx(2 * zv.extension)
+    assert small.row("hubbeam").extension == pytest.approx(0.0, abs=1e-12)
+
+
+def test_python_control_is_verified_not_trusted(small):
+    r = small.row("python-control")
+    if r.status == "ok":
+        assert "claims" in r.message
+        assert math.isfinite(r.terminal_error)
+    elif r.status == "raised":
+        assert r.message
+
+
+def test_python_control_failure_is_recorded():
+    pytest.importorskip("control")
+    c = compare(
+        lab_arm(), 1.0, 2.0, 4, truth_modes=4, frequency_errors=[0.0], methods=["python-control"]
+    )
+    r = c.row("python-control")
+    assert r.status == "raised"
+    assert "controllable" in r.message
+    assert "raised" in c.to_table()
+
+
+def test_residual_definitions(small):
+    """The tip amplitude is sum_j |u_j(l)| a_j: check it bounds a long free-motion window."""
+    r = small.row("gramian")
+    truth = HubBeam(lab_arm(), 10)
+    from hubbeam.simulate import free_response, simulate
+
+    x = simulate(truth, r.control, np.zeros(truth.n_states), (r.t0, r.t1)).x_final
+    t = np.linspace(r.t1, r.t1 + 50.0, 200001)
+    w_tip = truth.tip_deflection(free_response(truth, x, t, t0=r.t1))
+    assert np.max(np.abs(w_tip)) <= r.residual_tip * (1 + 1e-9)
+    assert np.max(np.abs(w_tip)) >= 0.5 * r.residual_tip
+    rms = math.sqrt(np.mean(w_tip**2))
+    assert rms == pytest.approx(r.residual_tip_rms, rel=0.05)
+    assert r.residual_energy == pytest.approx(float(truth.elastic_energy(x)), rel=1e-12)
+
+
+def test_table_json_csv_figures(small, tmp_path):
+    table = small.to_table()
+    for name in METHODS:
+        assert name in table
+    p = small.to_json(tmp_path / "c.json")
+    doc = json.loads(p.read_text())
+    assert doc["n_modes"] == 2 and len(doc["rows"]) == len(small.rows)
+    assert doc["rows"][0]["method"] == "hubbeam"
+    assert doc["rows"][0]["sensitivity"][1] == pytest.approx(small.rows[0].sensitivity[1])
+    q = small.to_csv(tmp_path / "c.csv")
+    rows = list(csv.DictReader(q.open()))
+    assert [r["method"] for r in rows] == [r.method for r in small.rows]
+    assert float(rows[1]["peak_control"]) == pytest.approx(small.row("gramian").peak_control)
+    figs = small.plot(tmp_path / "figs")
+    assert len(figs) == 2
+    for f in figs:
+        assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not [f for f in tmp_path.rglob(".*") if f.is_file()]  # no temporary files left
+    ratios = small.ratios()
+    assert ratios["hubbeam"]["peak_control"] == pytest.approx(1.0)
+
+
+def test_compare_main_writes_files(tmp_path, capsys):
+    argv = [
+        "-n",
+        "1",
+        "--truth-modes",
+        "3",
+        "--errors",
+        "3",
+        "--methods",
+        "gramian,zv",
+        "--no-plot",
+        "-o",
+        str(tmp_path),
+    ]
+    assert compare_main(argv) == 0
+    out = capsys.readouterr().out
+    assert "gramian" in out and "zv" in out
+    assert (tmp_path / "compare_N1.json").exists() and (tmp_path / "compare_N1.csv").exists()
+    assert compare_main(["-n", "0"]) == 2
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "word"),
+    [
+        ({"n_modes": 0}, "n_modes"),
+        ({"truth_modes": 1}, "truth_modes"),
+        ({"duration": 0.0}, "duration"),
+        ({"frequency_errors": [1.5]}, "frequency_errors"),
+        ({"methods": ["lqr"]}, "methods"),
+        ({"shaping_profile": "trapezoid"}, "shaping_profile"),
+        ({"model_or_beam": "arm"}, "model_or_beam"),
+    ],
+)
+def test_bad_input(kwargs, word):
+    args = {"model_or_beam": lab_arm(), "angle": 1.0, "duration": 2.0, "n_modes": 2}
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=word):
+        compare(**args)
