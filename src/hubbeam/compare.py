@@ -106,6 +106,7 @@ _METRICS = (
     "peak_torque",
     "peak_root_moment",
     "plan_time",
+    "simulator_error",
 )
 
 
@@ -133,6 +134,10 @@ class MethodResult:
     terminal_error, residual_energy, residual_tip, residual_tip_rms, peak_control,
     control_energy, peak_torque, peak_root_moment, plan_time : float
         The measurements (NaN where not applicable).
+    simulator_error : float
+        The largest ``error_estimate`` of the simulations behind the row (absolute, on the
+        normalized state; a residual energy ``E`` corresponds to a state of size
+        ``sqrt(2 E / rho)``).
     sensitivity, sensitivity_tip : tuple of float
         Residual energy [J] and tip amplitude [m] for each frequency error.
     control : callable or None
@@ -156,6 +161,7 @@ class MethodResult:
     peak_torque: float = _NAN
     peak_root_moment: float = _NAN
     plan_time: float = _NAN
+    simulator_error: float = _NAN
     sensitivity: tuple[float, ...] = ()
     sensitivity_tip: tuple[float, ...] = ()
     control: Callable[[np.ndarray], np.ndarray] | None = field(
@@ -594,7 +600,7 @@ def _tip_values(truth: HubBeam) -> np.ndarray | None:
     return None if truth.modes is None else np.asarray(truth.modes.tip, dtype=float)
 
 
-def _sensitivity(truth: HubBeam, plan: _Plan, errors: np.ndarray, tip) -> tuple[list, list]:
+def _sensitivity(truth: HubBeam, plan: _Plan, errors: np.ndarray, tip) -> tuple[list, list, float]:
     """Residual energy and tip amplitude on truths with frequencies scaled by ``1 + e``."""
     M = truth.n_modes
     x0 = None
@@ -613,16 +619,19 @@ def _sensitivity(truth: HubBeam, plan: _Plan, errors: np.ndarray, tip) -> tuple[
         ]
     energies = [0.0] * errors.size
     tips = [_NAN] * errors.size
+    worst = 0.0
     for mdl, ks in models:
         x0 = np.zeros(mdl.n_states)
-        xf = simulate(mdl, plan.control, x0, span, breakpoints=bp).x_final
+        res = simulate(mdl, plan.control, x0, span, breakpoints=bp)
+        xf = res.x_final
+        worst = max(worst, res.error_estimate)
         for pos, k in enumerate(ks):
             sl = slice(2 + 2 * M * pos, 2 + 2 * M * (pos + 1))
             xk = np.concatenate(([xf[0], xf[1]], xf[sl]))
             sub = _Scaled(truth.omega * (1.0 + errors[k]), truth.rho)
             e_k, tip_k, _ = _residual(sub, xk, tip)
             energies[k], tips[k] = e_k, tip_k
-    return energies, tips
+    return energies, tips, worst
 
 
 @dataclass(frozen=True)
@@ -670,7 +679,7 @@ def _measure(
     except ValueError:
         peak_m = _NAN
     peak_v, int_v2 = _control_stats(plan, float(np.max(truth.omega)))
-    sens, sens_tip = _sensitivity(truth, plan, errors, tip)
+    sens, sens_tip, sens_err = _sensitivity(truth, plan, errors, tip)
     return MethodResult(
         method=method,
         status="ok",
@@ -689,6 +698,7 @@ def _measure(
         peak_torque=peak_tau,
         peak_root_moment=peak_m,
         plan_time=plan.plan_time,
+        simulator_error=max(sim.error_estimate, ts.error_estimate, sens_err),
         sensitivity=tuple(float(x) for x in sens),
         sensitivity_tip=tuple(float(x) for x in sens_tip),
         control=plan.control,
@@ -729,6 +739,7 @@ def compare(
     shaping_profile: str = "smooth",
     t0: float = 0.0,
     samples: int = 4001,
+    timing_repeats: int = 1,
 ) -> Comparison:
     """Plan one rest-to-rest slew with every method and measure them all the same way.
 
@@ -759,6 +770,9 @@ def compare(
         Start time [s].
     samples : int
         Uniform sample times along the truth trajectory for the peak torque and moment.
+    timing_repeats : int
+        Plan each method this many times and report the shortest plan time (wall-clock
+        times on a busy machine are noisy).
 
     Returns
     -------
@@ -788,6 +802,7 @@ def compare(
         raise ValueError(f"shaping_profile must be one of {PROFILES}, got {shaping_profile!r}")
     t0 = val.real_float("t0", t0)
     samples = val.count("samples", samples, minimum=2, maximum=1_000_000)
+    repeats = val.count("timing_repeats", timing_repeats, maximum=1000)
     model, truth, name = _models(model_or_beam, n_modes, truth_modes)
 
     x0 = np.zeros(model.n_states)
@@ -798,22 +813,25 @@ def compare(
     for method in METHODS:
         if method not in methods:
             continue
+        if method == "python-control":
+            try:
+                import control  # noqa: F401
+            except ImportError:
+                rows.append(MethodResult(method, "unavailable", "python-control is not installed"))
+                continue
         try:
-            if method == "hubbeam":
-                plan = _plan_hubbeam(model, angle, duration, t0)
-            elif method == "gramian":
-                plan = _plan_gramian(model, x0, x1, t0, t1)
-            elif method in ("zv", "zvd"):
-                plan = _plan_shaped(model, angle, duration, t0, method, shaping_profile)
-            else:
-                try:
-                    import control  # noqa: F401
-                except ImportError:
-                    rows.append(
-                        MethodResult(method, "unavailable", "python-control is not installed")
-                    )
-                    continue
-                plan = _plan_python_control(model, x0, x1, t0, t1)
+            best = math.inf
+            for _ in range(repeats):
+                if method == "hubbeam":
+                    plan = _plan_hubbeam(model, angle, duration, t0)
+                elif method == "gramian":
+                    plan = _plan_gramian(model, x0, x1, t0, t1)
+                elif method in ("zv", "zvd"):
+                    plan = _plan_shaped(model, angle, duration, t0, method, shaping_profile)
+                else:
+                    plan = _plan_python_control(model, x0, x1, t0, t1)
+                best = min(best, plan.plan_time)
+            plan = _Plan(**{**plan.__dict__, "plan_time": best})
         except Exception as exc:  # report the failure mode, do not hide it
             rows.append(MethodResult(method, "raised", f"{type(exc).__name__}: {exc}"))
             continue

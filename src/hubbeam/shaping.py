@@ -259,7 +259,8 @@ class ShapedControl:
     breakpoints : ndarray
         Times where ``v`` (bang-bang) or its third derivative (smooth) jumps.
     plan_time : float
-        Wall-clock time of the design [s].
+        Wall-clock time of the design [s] (the impulse train and the lookup tables; not the
+        evaluation of ``peak_control`` and ``control_energy``).
     peak_control : float
         ``max |v|``.
     control_energy : float
@@ -425,9 +426,9 @@ def shaped_rest_to_rest(
         plan_time=0.0,
         _tables=tables,
     )
+    object.__setattr__(ctrl, "plan_time", time.perf_counter() - start)
     if profile == "smooth":
         energy, peak = _smooth_stats(ctrl)
-    object.__setattr__(ctrl, "plan_time", time.perf_counter() - start)
     object.__setattr__(ctrl, "peak_control", peak)
     object.__setattr__(ctrl, "control_energy", energy)
     return ctrl
