@@ -20,11 +20,14 @@ from hubbeam import (
     FreeMotionBlend,
     HubBeam,
     MinimalPolynomial,
+    MinimalTransition,
     PrecisionError,
+    SmoothTransition,
     rest_to_rest,
     simulate,
     steer,
 )
+from hubbeam.gramian import minimum_energy
 
 BEAM = Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5, hub_inertia=0.3)
 
@@ -128,7 +131,7 @@ def test_vibrating_start_to_rest(n):
     x0 = vibrating_start(model)
     x1 = model.state(1.0, 0.0)
     m = steer(model, x0, x1, 0.5, 2.5)
-    assert m.trajectory.name == "free-motion-blend"
+    assert m.trajectory.name.startswith("free-motion-blend")
     assert m.verification.terminal_error <= 1e-9
     if n <= 3:
         assert rel_error(dop853(model, m.control, x0, 0.5, 2.5), x1, x0) < 1e-9
@@ -166,8 +169,9 @@ def test_minimal_polynomial_for_general_data():
     m = steer(model, x0, x1, 0.0, 2.0, trajectory=MinimalPolynomial())
     assert m.trajectory.name == "minimal-polynomial"
     assert rel_error(dop853(model, m.control, x0, 0.0, 2.0), x1, x0) < 1e-9
-    blend = steer(model, x0, x1, 0.0, 2.0, trajectory=FreeMotionBlend())
-    assert rel_error(dop853(model, blend.control, x0, 0.0, 2.0), x1, x0) < 1e-9
+    for tr in (MinimalTransition(), SmoothTransition(1.5), SmoothTransition(3.0)):
+        blend = steer(model, x0, x1, 0.0, 2.0, trajectory=FreeMotionBlend(tr))
+        assert rel_error(dop853(model, blend.control, x0, 0.0, 2.0), x1, x0) < 1e-9
 
 
 def test_blend_control_scales_with_the_state():
@@ -302,13 +306,32 @@ def test_random_systems_random_data(case):
     rng = np.random.default_rng(seed)
     x0 = rng.normal(size=model.n_states)
     x1 = rng.normal(size=model.n_states)
-    m = steer(model, x0, x1, t0, t0 + T)
+    try:
+        m = steer(model, x0, x1, t0, t0 + T)
+    except PrecisionError:
+        # Refusing is right only when the problem itself is extreme: even the
+        # minimum-energy control is enormous for this O(1) data.
+        g = minimum_energy(model, x0, x1, t0, t0 + T)
+        assert g.peak_control > 1e5 * max(np.linalg.norm(x0), np.linalg.norm(x1))
+        return
     assert m.verification.terminal_error <= 1e-9
     if model.n_modes <= 3:
         assert rel_error(dop853(model, m.control, x0, t0, t0 + T), x1, x0) < 1e-8
 
 
 # -- precision and errors -----------------------------------------------------------------
+
+
+def test_smooth_transition_keeps_the_peak_down():
+    """With many modes the minimal transition sharpens; the smooth one does not."""
+    model = HubBeam(BEAM, 12)
+    x0, x1 = model.state(0.0), model.state(1.0, 0.5)
+    smooth = steer(model, x0, x1, 0.0, 2.0)
+    minimal = steer(model, x0, x1, 0.0, 2.0, trajectory=FreeMotionBlend(MinimalTransition()))
+    assert smooth.trajectory.name.startswith("free-motion-blend(smooth")
+    assert smooth.peak_control < 0.7 * minimal.peak_control
+    with pytest.raises(ValueError, match="spread"):
+        SmoothTransition(1.0)
 
 
 def test_forced_precision_agrees_with_float64():

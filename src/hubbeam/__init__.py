@@ -12,7 +12,7 @@ from .errors import PrecisionError, UncontrollableError
 from .model import HubBeam
 from .simulate import Simulation, simulate
 from .steer import Maneuver, Verification, rest_to_rest, steer
-from .trajectory import FreeMotionBlend, MinimalPolynomial
+from .trajectory import FreeMotionBlend, MinimalPolynomial, MinimalTransition, SmoothTransition
 
 __all__ = [
     "Beam",
@@ -21,9 +21,11 @@ __all__ = [
     "HubBeam",
     "Maneuver",
     "MinimalPolynomial",
+    "MinimalTransition",
     "Modes",
     "PrecisionError",
     "Simulation",
+    "SmoothTransition",
     "UncontrollableError",
     "Verification",
     "lab_arm",

@@ -168,6 +168,35 @@ def modal_control(be, sc: Scalars, j: int, s):
     return g * (-1 / (wj * wj * wj * sc.b[j]))
 
 
+def modal_controls_float64(be, omega: np.ndarray, b: np.ndarray, T: float, js, s) -> list:
+    """:func:`modal_control` for several modes at once (float64 backend, vectorized).
+
+    Row ``j`` of the stack goes through the same factors as in :func:`modal_control`; the
+    factor ``i = j`` is the identity for that row.
+    """
+    js = np.asarray(js, dtype=int)
+    if js.size == 0:
+        return []
+    wj = omega[js][:, None]
+    q = np.repeat(np.asarray(s)[None, :], js.size, axis=0)
+    for i, wi in enumerate(omega):
+        delta = wi * wi - wj * wj
+        same = js[:, None] == i
+        delta = np.where(same, 1.0, delta)
+        a1 = np.where(same, 0.0, 2j * wj / (T * delta))
+        a2 = np.where(same, 0.0, 1.0 / (T * T * delta))
+        d1 = be.deriv(q)
+        q = q + a1 * d1 + a2 * be.deriv(d1)
+
+    def shift(p):
+        return be.deriv(p) / T + 1j * wj * p
+
+    d = be.deriv(q)
+    lq = be.deriv(d) / (T * T) + (2j * wj / T) * d
+    g = shift(shift(lq)) * (-1.0 / (wj**3 * b[js][:, None]))
+    return list(g)
+
+
 def modal_state(be, sc: Scalars, j: int, s) -> list:
     """State polynomials of mode ``j``'s part (same convention as :func:`modal_control`)."""
     wj, bj = sc.omega[j], sc.b[j]

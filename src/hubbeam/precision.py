@@ -66,6 +66,10 @@ class Float64Backend:
         """The minimal rest-to-rest transition of degree ``2m - 1``: ``I_tau(m, m)``."""
         return np.concatenate([np.zeros(m), np.ones(m)])
 
+    def bernstein(self, points: np.ndarray) -> np.ndarray:
+        """The polynomial with these (float64, exact) Bernstein coefficients."""
+        return np.asarray(points, dtype=float)
+
     def hermite(self, d0: np.ndarray, d1: np.ndarray, n: int) -> np.ndarray:
         """Degree-``n`` polynomial with ``tau``-derivatives ``d0`` at 0 and ``d1`` at 1."""
         return self.fit(bz.from_endpoint_derivatives(np.asarray(d0), np.asarray(d1), n))
@@ -85,7 +89,10 @@ class Float64Backend:
         if not polys:
             return np.zeros((self.degree + 1, 0))
         c = np.stack([self.fit(p) for p in polys], axis=-1)
-        return bz.chebyshev_matrix(self.degree) @ c
+        mat = bz.chebyshev_matrix(self.degree)
+        if np.iscomplexobj(c):  # two real products: numpy has no fast real @ complex
+            return mat @ np.ascontiguousarray(c.real) + 1j * (mat @ np.ascontiguousarray(c.imag))
+        return mat @ c
 
     def values(self, p: np.ndarray, tau: np.ndarray) -> np.ndarray:
         return bz.evaluate(p, tau)
@@ -130,6 +137,23 @@ class ArbBackend:
         integ = (base ** (m - 1)).integral()
         integ = integ / integ(1)
         return f.arb_poly([f.arb(c) for c in integ.coeffs()])
+
+    def bernstein(self, points: np.ndarray):
+        """The polynomial with these float64 Bernstein coefficients, converted exactly.
+
+        ``a_m = C(n, m) Delta^m c_0`` (forward differences) in exact integer arithmetic.
+        """
+        f = self.flint
+        pts = np.asarray(points, dtype=float)
+        n = pts.size - 1
+        fr = [Fraction(float(x)) for x in pts]
+        den = max(q.denominator for q in fr)
+        ints = [q.numerator * (den // q.denominator) for q in fr]
+        coeffs = []
+        for mm in range(n + 1):
+            coeffs.append(f.fmpq(comb(n, mm) * ints[0], den))
+            ints = [ints[k + 1] - ints[k] for k in range(len(ints) - 1)]
+        return f.arb_poly([f.arb(c) for c in coeffs])
 
     def hermite(self, d0, d1, n: int):
         """Degree-``n`` polynomial with ``tau``-derivatives ``d0`` at 0 and ``d1`` at 1.

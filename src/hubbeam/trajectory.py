@@ -11,8 +11,9 @@ transitions can be added without touching it.
   Bernstein basis with exact endpoint control points. Exact for any data, but for a
   vibrating start or end its control is absurdly large (it grows like ``omega_N^(2N)``).
 - :class:`FreeMotionBlend` blends the flat outputs of the free motions through ``x0`` and
-  ``x1``: ``Y = Y_a + s(tau) (Y_b - Y_a)`` with a rest-to-rest transition ``s``. The control
-  scales with the physical state. For rest-to-rest data both families coincide.
+  ``x1``: ``Y = Y_a + s(tau) (Y_b - Y_a)`` with a rest-to-rest transition ``s``
+  (:class:`MinimalTransition` or :class:`SmoothTransition`). The control scales with the
+  physical state. With the minimal transition and rest-to-rest data both families coincide.
 """
 
 from __future__ import annotations
@@ -25,7 +26,14 @@ from . import flat
 from .flat import ModalSeries
 from .precision import InsufficientPrecision
 
-__all__ = ["FreeMotionBlend", "MinimalPolynomial", "Problem", "free_motion"]
+__all__ = [
+    "FreeMotionBlend",
+    "MinimalPolynomial",
+    "MinimalTransition",
+    "Problem",
+    "SmoothTransition",
+    "free_motion",
+]
 
 
 @dataclass(frozen=True)
@@ -75,8 +83,10 @@ def _series(be, problem: Problem, rigid: list, modal: dict[int, list] | None) ->
         return ModalSeries(problem.t0, problem.t1, r)
     m, k = r.shape
     g = np.zeros((m, problem.n_modes, k), dtype=complex)
-    for j, polys in modal.items():
-        g[:, j, :] = be.chebyshev(polys) * _mode_weights(problem)[j]
+    weights = _mode_weights(problem)
+    js = list(modal)
+    coef = be.chebyshev([p for j in js for p in modal[j]]).reshape(m, len(js), k)
+    g[:, js, :] = coef * weights[js][None, :, None]
     return ModalSeries(problem.t0, problem.t1, r, g, problem.omega)
 
 
@@ -169,6 +179,68 @@ def _chat(be, sc) -> list:
 
 
 @dataclass(frozen=True)
+class MinimalTransition:
+    """``s = I_tau(2N+2, 2N+2)``: the rest-to-rest transition of least degree, ``4N + 3``.
+
+    Its Bernstein coefficients are ``0`` (``2N + 2`` times) then ``1``; it gets steeper as
+    ``N`` grows (its width shrinks like ``1/sqrt(N)``).
+    """
+
+    name = "minimal"
+
+    def degree(self, n_modes: int) -> int:
+        return 4 * n_modes + 3
+
+    def points(self, n_modes: int) -> np.ndarray:
+        m = 2 * n_modes + 2
+        return np.concatenate([np.zeros(m), np.ones(m)])
+
+
+@dataclass(frozen=True)
+class SmoothTransition:
+    """A rest-to-rest transition whose shape does not sharpen with ``N``.
+
+    A Bernstein polynomial of degree ``ceil(spread (4N + 4)) - 1``: its first and last
+    ``2N + 2`` coefficients are exactly 0 and 1 (so derivatives ``1..2N+1`` vanish at both
+    ends), and the coefficients between follow the C-infinity step
+    ``r(u) = e^{-1/u} / (e^{-1/u} + e^{-1/(1-u)})``. As ``N`` grows the polynomial tends to
+    a fixed smooth function on the middle ``1 - 1/spread`` of the interval, so the control
+    it produces stays of the size the physics needs.
+
+    Parameters
+    ----------
+    spread : float
+        Degree multiplier over the minimal one, > 1. Default 2.
+    """
+
+    spread: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.spread) and self.spread > 1.0):
+            raise ValueError(f"spread must be a finite number > 1, got {self.spread!r}")
+
+    @property
+    def name(self) -> str:
+        return f"smooth(spread={self.spread:g})"
+
+    def degree(self, n_modes: int) -> int:
+        return int(np.ceil(self.spread * (4 * n_modes + 4))) - 1
+
+    def points(self, n_modes: int) -> np.ndarray:
+        n = self.degree(n_modes)
+        m = 2 * n_modes + 2
+        c = np.zeros(n + 1)
+        c[n - m + 1 :] = 1.0
+        k = np.arange(m, n - m + 1)
+        u = (k - m + 1) / (n - 2 * m + 2)
+        with np.errstate(divide="ignore", over="ignore"):
+            a = np.exp(-1.0 / u)
+            b = np.exp(-1.0 / (1.0 - u))
+        c[m : n - m + 1] = a / (a + b)
+        return c
+
+
+@dataclass(frozen=True)
 class FreeMotionBlend:
     """``Y = Y_a + s(tau) (Y_b - Y_a)``: the free motions through ``x0`` and ``x1``, blended.
 
@@ -179,15 +251,22 @@ class FreeMotionBlend:
     ``v = P(D)[s (Y_b - Y_a)]``, evaluated per mode with the shifted normalized operators.
     """
 
-    name = "free-motion-blend"
+    transition: object = MinimalTransition()
+
+    @property
+    def name(self) -> str:
+        return f"free-motion-blend({self.transition.name})"
 
     def degree(self, n_modes: int) -> int:
-        return 4 * n_modes + 4
+        return self.transition.degree(n_modes) + 1
 
     def _parts(self, be, problem: Problem):
         sc = flat.scalars(be, problem.omega, problem.b, problem.T)
         n = problem.n_modes
-        s = be.transition(2 * n + 2)
+        if isinstance(self.transition, MinimalTransition):
+            s = be.transition(2 * n + 2)  # exact rationals in the multiprecision backend
+        else:
+            s = be.bernstein(self.transition.points(n))
         x0, x1, T = problem.x0, problem.x1, problem.T
         r0 = x1[0] - x1[1] * T - x0[0]
         r1 = (x1[1] - x0[1]) * T
@@ -199,7 +278,11 @@ class FreeMotionBlend:
 
     def control(self, be, problem: Problem) -> ModalSeries:
         sc, sr, s, active = self._parts(be, problem)
-        modal = {j: [flat.modal_control(be, sc, j, s)] for j in active}
+        if be.name == "float64":
+            gs = flat.modal_controls_float64(be, problem.omega, problem.b, problem.T, active, s)
+            modal = {j: [g] for j, g in zip(active, gs, strict=True)}
+        else:
+            modal = {j: [flat.modal_control(be, sc, j, s)] for j in active}
         return _series(be, problem, [flat.rigid_control(be, sc, sr)], modal)
 
     def state(self, be, problem: Problem) -> tuple[ModalSeries, bool]:
@@ -216,5 +299,12 @@ class FreeMotionBlend:
 
 
 def default_family(problem: Problem):
-    """The paper's polynomial for rest-to-rest data, the free-motion blend otherwise."""
-    return MinimalPolynomial() if problem.is_rest_to_rest else FreeMotionBlend()
+    """The paper's polynomial for rest-to-rest data, the free-motion blend otherwise.
+
+    The blend uses :class:`SmoothTransition` (spread 2): measured on the beam l = c = 1,
+    d = 0.5, T = 2, its peak control stays within 4-10x the minimum-energy control up to
+    N = 30, where the minimal transition reaches 7-73x (``benchmarks/bench_steer.py``).
+    """
+    if problem.is_rest_to_rest:
+        return MinimalPolynomial()
+    return FreeMotionBlend(SmoothTransition(2.0))
