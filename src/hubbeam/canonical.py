@@ -57,7 +57,7 @@ from fractions import Fraction
 from typing import Any, Union
 
 import numpy as np
-from flint import arb, arb_mat, ctx, fmpq, fmpq_mat
+from flint import arb, arb_mat, ctx, fmpq, fmpq_mat, fmpz
 
 from .errors import PrecisionError, UncontrollableError
 
@@ -565,26 +565,14 @@ class BrunovskyForm:
         phi = self._exact_phi_rows()
 
         # h A^k b = 0, k = 0..n-2, from h alone
-        cond = fmpq(0)
-        v = list(sysm.b)
-        for _k in range(n - 1):
-            num = abs(sum((hi * vi for hi, vi in zip(h, v, strict=True) if vi != 0), fmpq(0)))
-            den = sum((abs(hi * vi) for hi, vi in zip(h, v, strict=True) if vi != 0), fmpq(0))
-            if num != 0:
-                cond = max(cond, num / den)
-            v = sysm.a_times_vec(v)
+        krylov = [list(sysm.b)]
+        for _ in range(n - 2):
+            krylov.append(sysm.a_times_vec(krylov[-1]))
+        cond = _max_cancellation(krylov, h)
 
         # Phi b = alpha e_n
-        inp = fmpq(0)
-        for k, r in enumerate(phi):
-            terms = [x * bi for x, bi in zip(r, sysm.b, strict=True) if bi != 0 and x != 0]
-            target = alpha if k == n - 1 else fmpq(0)
-            num = abs(sum(terms, fmpq(0)) - target)
-            den = sum((abs(t) for t in terms), fmpq(0))
-            if k == n - 1:
-                den = max(den, abs(alpha))
-            if num != 0:
-                inp = max(inp, num / den if den != 0 else fmpq(1))
+        extra = [fmpq(0)] * (n - 1) + [-alpha]
+        inp = _max_cancellation(phi, list(sysm.b), extra)
 
         # Phi A Phi^{-1} = A_c  <=>  R = Phi A - A_c Phi = 0
         r_rows = []
@@ -662,6 +650,64 @@ def _mid_float(x: Scalar, what: str) -> float:
     if math.isinf(f):
         raise Float64RangeError(f"{what} = {_fmt(x)} overflows float64")
     return f
+
+
+def _lcm(a: fmpz, b: fmpz) -> fmpz:
+    return a // a.gcd(b) * b
+
+
+def _lcm_all(xs: list[fmpz]) -> fmpz:
+    xs = list(xs) or [fmpz(1)]
+    while len(xs) > 1:
+        xs = [_lcm(xs[i], xs[i + 1]) if i + 1 < len(xs) else xs[i] for i in range(0, len(xs), 2)]
+    return xs[0]
+
+
+def _max_cancellation(
+    rows: list[list[fmpq]], vec: list[fmpq], extra: list[fmpq] | None = None
+) -> fmpq:
+    """``max_k |sum_j rows[k][j] vec[j] + extra[k]| / (sum_j |rows[k][j] vec[j]| + |extra[k]|)``.
+
+    Exact. The terms are brought to one common denominator (a common multiple of the
+    column denominators), so each row costs integer products only; summing rationals with
+    unrelated denominators one by one (the c_j of Theorem 1) would be far slower.
+    """
+    n_rows = len(rows)
+    cols = [j for j, v in enumerate(vec) if v != 0]
+    # each term: rows[k][j] * vec[j]; column j's entries share (mostly) one denominator
+    col_den = []
+    for j in cols:
+        d = fmpz(1)
+        for k in range(n_rows):
+            x = rows[k][j]
+            if x != 0 and d % x.q != 0:
+                d = _lcm(d, x.q)
+        col_den.append(d * vec[j].q)
+    if extra is not None:
+        d = _lcm_all([x.q for x in extra if x != 0])
+        col_den.append(d)
+    big = _lcm_all(col_den)
+    mult = [big // d for d in col_den]
+    worst = fmpq(0)
+    for k in range(n_rows):
+        total = fmpz(0)
+        size = fmpz(0)
+        for c, j in enumerate(cols):
+            x = rows[k][j]
+            if x == 0:
+                continue
+            v = vec[j]
+            t = x.p * v.p * (col_den[c] // (x.q * v.q)) * mult[c]
+            total += t
+            size += abs(t)
+        if extra is not None and extra[k] != 0:
+            x = extra[k]
+            t = x.p * (col_den[-1] // x.q) * mult[-1]
+            total += t
+            size += abs(t)
+        if total != 0:
+            worst = max(worst, fmpq(abs(total), size))
+    return worst
 
 
 # -- precision policy ------------------------------------------------------------------------
@@ -857,11 +903,13 @@ def _explicit(
         for j in range(nm):
             phi[0][2 + 2 * j] = c[j]
             phi[1][3 + 2 * j] = c[j] * w[j]
-            wk = one  # W[m-1, j]
+            # rows 2m, 2m+1 (m = 1..N): -(W C Omega^2)_{m j} = c_j (-omega_j^2)^m on xi_j and
+            # -(W C Omega^3)_{m j} = c_j omega_j (-omega_j^2)^m on eta_j
+            t = c[j]
             for m in range(1, nm + 1):
-                phi[2 * m][2 + 2 * j] = -wk * c[j] * w2[j]
-                phi[2 * m + 1][3 + 2 * j] = -wk * c[j] * w2[j] * w[j]
-                wk = -wk * w2[j]
+                t = -t * w2[j]
+                phi[2 * m][2 + 2 * j] = t
+                phi[2 * m + 1][3 + 2 * j] = t * w[j]
 
         # (3.4): alpha and beta
         w2n = [x**nm for x in w2]  # omega_j^{2N}
