@@ -47,6 +47,10 @@ def modal_model() -> HubBeam:
     return HubBeam.from_modal([2.0, 7.5, 19.0, 40.0], [0.8, -0.45, 0.3, 0.12])
 
 
+#: Frequencies up to 1e5 rad/s.
+FAST = HubBeam.from_modal([1.0, 10.0, 1.0e3, 3.0e4, 1.0e5], [0.9, -0.3, 0.1, 0.05, 0.02])
+
+
 # -- independent references ----------------------------------------------------------------
 
 
@@ -212,7 +216,7 @@ def test_cosine_input(model, mu):
         assert np.max(np.abs(sim.x[:, k] - expected)) <= 1e-14 * max(1.0, 1.0 / mu**2)
 
 
-@pytest.mark.parametrize("model", [beam_model(5), modal_model()], ids=str)
+@pytest.mark.parametrize("model", [beam_model(5), modal_model(), FAST], ids=str)
 def test_zero_input_is_free_rotation(model):
     rng = np.random.default_rng(7)
     x0 = rng.standard_normal(model.n_states)
@@ -229,8 +233,9 @@ def test_zero_input_is_free_rotation(model):
     assert sim.error_estimate == 0.0
     free = free_response(model, x0, t1, t0)
     assert np.max(np.abs(free - expected)) <= 1e-14 * np.max(np.abs(x0))
-    a, _ = system_matrices(model)
-    np.testing.assert_allclose(free, expm(a * (t1 - t0)) @ x0, rtol=0, atol=1e-12)
+    if model.omega[-1] < 1e3:  # expm loses ~eps * |A| (t1 - t0) itself
+        a, _ = system_matrices(model)
+        np.testing.assert_allclose(free, expm(a * (t1 - t0)) @ x0, rtol=0, atol=1e-12)
 
 
 def test_free_response_shapes_and_large_angles():
@@ -249,8 +254,6 @@ def test_free_response_shapes_and_large_angles():
 
 
 # -- large frequencies ----------------------------------------------------------------------
-
-FAST = HubBeam.from_modal([1.0, 10.0, 1.0e3, 3.0e4, 1.0e5], [0.9, -0.3, 0.1, 0.05, 0.02])
 
 
 @pytest.mark.parametrize("t_span", [(0.0, 1.0), (0.5, 3.7), (-2.0, 8.0)])
@@ -341,18 +344,30 @@ def test_degree_800_bernstein():
 # -- output times, panels, error estimate ---------------------------------------------------
 
 
-def test_times_match_subinterval_runs():
+@pytest.mark.parametrize(
+    "times",
+    [
+        [0.5, 0.9, 1.7, 2.0, 3.2],
+        np.linspace(0.2, 3.5, 23),  # equal widths up to rounding: shared phase matrices
+        [0.5, 0.8 * (1 + 1e-7), 1.1 * (1 + 1e-7), 1.4],  # same panel count, widths differ
+    ],
+    ids=["uneven", "linspace", "near-equal"],
+)
+def test_times_match_subinterval_runs(times):
     model = beam_model(4)
     v = CONTROLS["sin"][0]
     x0 = np.random.default_rng(5).standard_normal(model.n_states)
-    times = np.array([0.5, 0.9, 1.7, 2.0, 3.2])
+    times = np.asarray(times)
     sim = simulate(model, v, x0, (0.2, 3.5), times=times)
-    edges = [0.2, *times, 3.5]
+    edges = np.unique([0.2, *times, 3.5])
     x = x0
-    for k, (lo, hi) in enumerate(itertools.pairwise(edges)):
+    expected = {0.2: x0}
+    for lo, hi in itertools.pairwise(edges):
         x = simulate(model, v, x, (lo, hi)).x_final
-        if k < times.size:
-            np.testing.assert_allclose(sim.x[:, k], x, rtol=0, atol=1e-14 * np.max(np.abs(x)))
+        expected[float(hi)] = x
+    for k, t in enumerate(times):
+        want = expected[float(t)]
+        np.testing.assert_allclose(sim.x[:, k], want, rtol=0, atol=1e-14 * np.max(np.abs(want)))
     np.testing.assert_allclose(sim.x_final, x, rtol=0, atol=1e-14 * np.max(np.abs(x)))
     assert sim.x.shape == (model.n_states, times.size)
 
