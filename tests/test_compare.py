@@ -58,9 +58,18 @@ def test_python_control_is_verified_not_trusted(small):
 
 def test_python_control_failure_is_recorded():
     pytest.importorskip("control")
+    calls = []
     c = compare(
-        lab_arm(), 1.0, 2.0, 4, truth_modes=4, frequency_errors=[0.0], methods=["python-control"]
+        lab_arm(),
+        1.0,
+        2.0,
+        4,
+        truth_modes=4,
+        frequency_errors=[0.0],
+        methods=["python-control"],
+        progress=lambda f, label: calls.append((f, label)),
     )
+    assert calls == [(0.0, "python-control"), (1.0, "done")]
     r = c.row("python-control")
     assert r.status == "raised"
     assert "controllable" in r.message

@@ -740,6 +740,7 @@ def compare(
     t0: float = 0.0,
     samples: int = 4001,
     timing_repeats: int = 1,
+    progress: Callable[[float, str], None] | None = None,
 ) -> Comparison:
     """Plan one rest-to-rest slew with every method and measure them all the same way.
 
@@ -773,6 +774,9 @@ def compare(
     timing_repeats : int
         Plan each method this many times and report the shortest plan time (wall-clock
         times on a busy machine are noisy).
+    progress : callable, optional
+        Called as ``progress(fraction, label)`` before each method is run and with
+        ``(1.0, "done")`` at the end (the command line's progress bar).
 
     Returns
     -------
@@ -810,9 +814,10 @@ def compare(
     x1[0] = angle
     t1 = t0 + duration
     rows = []
-    for method in METHODS:
-        if method not in methods:
-            continue
+    todo = [m for m in METHODS if m in methods]
+    for k, method in enumerate(todo):
+        if progress is not None:
+            progress(k / len(todo), method)
         if method == "python-control":
             try:
                 import control  # noqa: F401
@@ -836,6 +841,8 @@ def compare(
             rows.append(MethodResult(method, "raised", f"{type(exc).__name__}: {exc}"))
             continue
         rows.append(_measure(method, plan, model, truth, x0, x1, duration, errors, samples))
+    if progress is not None:
+        progress(1.0, "done")
     return Comparison(
         beam=name,
         angle=angle,
@@ -854,8 +861,10 @@ def compare(
 def add_compare_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``compare`` on an ``argparse`` sub-parsers object; returns the parser.
 
-    The parser's default ``func`` is :func:`run_compare` (``args.func(args)`` returns the
-    exit status).
+    The parser's default ``func`` is :func:`run_compare`; ``args.func(args)`` or
+    ``args.func(args, progress)`` runs it and returns the exit status. Bad values raise
+    ``ValueError`` (a ``BeamFileError`` for a bad ``--beam`` file), which the caller maps to
+    exit status 2.
     """
     p = subparsers.add_parser(
         "compare",
@@ -882,8 +891,12 @@ def add_compare_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def run_compare(args: argparse.Namespace) -> int:
-    """Run ``hubbeam compare`` from parsed arguments; print the table; return 0."""
+def run_compare(args: argparse.Namespace, progress=None) -> int:
+    """Run ``hubbeam compare`` from parsed arguments; print the table; return 0.
+
+    ``progress``, if given, is passed to :func:`compare` (``progress(fraction, label)``), so
+    this is also the ``func(args, progress)`` of ``hubbeam``'s command-line dispatch.
+    """
     if args.beam is None:
         beam = lab_arm()
     else:
@@ -902,6 +915,7 @@ def run_compare(args: argparse.Namespace) -> int:
         frequency_errors=errors,
         methods=[m.strip() for m in args.methods.split(",") if m.strip()],
         shaping_profile=args.profile,
+        progress=progress,
     )
     print(result.to_table())
     if args.out is not None:
