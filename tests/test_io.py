@@ -175,7 +175,8 @@ def test_output_directory_failure_leaves_nothing(tmp_path):
 def test_sample_count():
     assert sample_count(2.0, 1.0) == 1001
     assert sample_count(2.0, 100.0) == 32 * 200 + 1
-    assert sample_count(1e6, 1e6) == 200_001
+    assert sample_count(1e6, 1e6, n_modes=4) == 1_000_000 // 15
+    assert sample_count(1e6, 1e6, n_modes=1000) == 2001
 
 
 def test_samples_agree_with_the_maneuver():

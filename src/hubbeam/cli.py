@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import threading
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TextIO
@@ -87,6 +89,30 @@ class Progress:
         self.stream.write(f"\r[{bar}] {100 * f:3.0f}% {label:<40.40}")
         self.stream.flush()
         self._shown = True
+
+    def run(self, fraction: float, label: str, fn: Callable[..., Any], *args: Any) -> Any:
+        """Call ``fn(*args)`` while the bar shows ``label`` and the elapsed seconds.
+
+        For long single calls (planning at high precision) that report no progress of their
+        own; on a pipe this is just ``fn(*args)``.
+        """
+        if not self.enabled:
+            return fn(*args)
+        self(fraction, label)
+        stop = threading.Event()
+        start = time.monotonic()
+
+        def tick() -> None:
+            while not stop.wait(0.25):
+                self(fraction, f"{label} {time.monotonic() - start:.0f} s")
+
+        thread = threading.Thread(target=tick, daemon=True)
+        thread.start()
+        try:
+            return fn(*args)
+        finally:
+            stop.set()
+            thread.join()
 
     def clear(self) -> None:
         """Erase the bar (before printing the summary or an error)."""
@@ -236,8 +262,8 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
     out = _out_dir(args, beam)
     check_output_directory(out, args.force)
     model = _model(beam, args.modes)
-    progress(0.02, f"planning ({args.modes} modes)")
-    maneuver = rest_to_rest(model, math.radians(args.angle), args.time)
+    label = f"planning and verifying ({args.modes} modes)"
+    maneuver = progress.run(0.05, label, rest_to_rest, model, math.radians(args.angle), args.time)
     inputs = {
         "angle_deg": args.angle,
         "angle": math.radians(args.angle),
@@ -262,8 +288,8 @@ def _steer(args: argparse.Namespace, progress: Progress) -> int:
     t1 = args.t1 if args.t1 is not None else t0 + (2.0 if args.time is None else args.time)
     if not t1 > t0:
         raise UsageError(f"--t1 ({t1:g}) must be later than --t0 ({t0:g})")
-    progress(0.02, f"planning ({args.modes} modes)")
-    maneuver = steer(model, x0, x1, t0, t1)
+    label = f"planning and verifying ({args.modes} modes)"
+    maneuver = progress.run(0.05, label, steer, model, x0, x1, t0, t1)
     inputs = {
         "from": args.start,
         "to": args.end,

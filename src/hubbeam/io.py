@@ -219,14 +219,20 @@ def trajectory_columns(n_modes: int) -> list[str]:
 _SCALAR_COLUMNS = ("t", "v", "torque", "theta", "theta_dot", "tip_deflection", "root_moment")
 
 
-def sample_count(duration: float, highest_frequency_hz: float, per_period: int = 32) -> int:
-    """Number of samples resolving the highest mode with ``per_period`` points per period.
-
-    At least 1001 and at most 200001 (then the highest mode is under-resolved in the file,
-    not in the plan).
+def sample_count(
+    duration: float, highest_frequency_hz: float, n_modes: int = 1, per_period: int = 32
+) -> int:
+    """Number of rows of ``trajectory.csv``: ``per_period`` samples per period of the
+    highest mode, at least 1001, and at most what keeps the file near :data:`MAX_CELLS`
+    numbers (then the highest modes are under-resolved in the file, never in the plan).
     """
     n = math.ceil(per_period * duration * highest_frequency_hz) + 1
-    return int(min(max(n, 1001), 200_001))
+    cap = max(2001, MAX_CELLS // (7 + 2 * n_modes))
+    return int(min(max(n, 1001), cap))
+
+
+#: Budget of numbers in ``trajectory.csv`` (about 25 bytes each).
+MAX_CELLS = 1_000_000
 
 
 def sample_maneuver(maneuver: Any, n: int | None = None) -> Samples:
@@ -237,7 +243,8 @@ def sample_maneuver(maneuver: Any, n: int | None = None) -> Samples:
     maneuver : hubbeam.steer.Maneuver
         A planned maneuver on a model built from a :class:`Beam` with a hub inertia.
     n : int, optional
-        Number of samples; default :func:`sample_count` (32 per period of the highest mode).
+        Number of samples; default :func:`sample_count` (32 per period of the highest mode,
+        within a size budget).
 
     Returns
     -------
@@ -247,7 +254,8 @@ def sample_maneuver(maneuver: Any, n: int | None = None) -> Samples:
     """
     model = maneuver.model
     if n is None:
-        n = sample_count(maneuver.t1 - maneuver.t0, float(np.max(model.omega)) / (2 * math.pi))
+        f_max = float(np.max(model.omega)) / (2 * math.pi)
+        n = sample_count(maneuver.t1 - maneuver.t0, f_max, model.n_modes)
     t = np.linspace(maneuver.t0, maneuver.t1, n)
     x = np.asarray(maneuver.state(t))
     theta, rate, q, qdot = model.physical(x)
