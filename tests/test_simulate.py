@@ -176,7 +176,7 @@ CONTROLS = {
 )
 def test_matches_solve_ivp(model, name):
     v, breaks = CONTROLS[name]
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    rng = np.random.default_rng(sorted(CONTROLS).index(name) + 10 * model.n_modes)
     x0 = rng.standard_normal(model.n_states)
     t0, t1 = 0.3, 2.1
     times = np.array([0.3, 0.75, 1.1, 1.6, 2.1])
@@ -422,6 +422,19 @@ def test_unaligned_jump_is_flagged_and_breakpoints_fix_it():
     assert blind.error_estimate >= 0.5 * actual
 
 
+def test_breakpoints_are_forgiving():
+    """Order, repeats, end points and output times among the break points do not matter."""
+    model = beam_model(3)
+    v = CONTROLS["piecewise"][0]
+    x0 = np.ones(model.n_states)
+    times = [0.5, 1.1, 2.0]
+    ref = simulate(model, v, x0, (0.0, 2.0), times=times, breakpoints=[1.1])
+    for bp in ([1.1, 0.0, 2.0], [1.1, 1.1], (1.1,), 1.1, []):
+        sim = simulate(model, v, x0, (0.0, 2.0), times=times, breakpoints=bp)
+        np.testing.assert_array_equal(sim.x, ref.x)
+        assert sim.panels == ref.panels
+
+
 def test_terminal_error():
     model = beam_model(2)
     sim = simulate(model, np.sin, np.zeros(6), (0.0, 1.0))
@@ -470,8 +483,10 @@ X0 = np.zeros(6)
         ({"panels": 2.5}, "panels"),
         ({"nodes_per_panel": 1}, "nodes_per_panel"),
         ({"nodes_per_panel": 65}, "nodes_per_panel"),
-        ({"breakpoints": [0.0]}, "breakpoints"),
-        ({"breakpoints": [1.0]}, "breakpoints"),
+        ({"breakpoints": [-0.1]}, "breakpoints"),
+        ({"breakpoints": [0.5, 1.5]}, "breakpoints"),
+        ({"breakpoints": [np.nan]}, "breakpoints"),
+        ({"breakpoints": ["a"]}, "breakpoints"),
         ({"control": lambda t: 1.0}, "control"),
         ({"control": lambda t: t[:-1]}, "control"),
         ({"control": lambda t: np.full_like(t, np.nan)}, "control"),

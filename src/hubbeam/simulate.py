@@ -177,8 +177,8 @@ def simulate(
     nodes_per_panel : int, optional
         Gauss-Legendre nodes per panel (2..64), default 16.
     breakpoints : array_like, optional
-        Times in ``(t0, t1)`` where the control may have a kink or jump; panels are aligned
-        to them. They are not output times.
+        Times in ``[t0, t1]`` (any order, repeats allowed) where the control may have a
+        kink or jump; panels are aligned to them. They are not output times.
 
     Returns
     -------
@@ -198,15 +198,15 @@ def simulate(
         raise TypeError(f"control must be a callable v(t), got {type(control).__name__}")
     x0 = model.check_state(x0, "x0")
     t0, t1 = _check_span(t_span)
-    out_t = _check_times("times", times, t0, t1, closed=True)
-    brk = _check_times("breakpoints", breakpoints, t0, t1, closed=False)
+    out_t = _check_times(times, t0, t1)
+    brk = _check_breakpoints(breakpoints, t0, t1)
     n = val.count("nodes_per_panel", nodes_per_panel, minimum=2, maximum=64)
     if panels is not None:
         panels = val.count("panels", panels, maximum=MAX_PANELS)
     if out_t is None:
         out_t = np.array([t0, t1])
 
-    grid = np.unique(np.concatenate(([t0, t1], out_t, brk if brk is not None else [])))
+    grid = np.unique(np.concatenate(([t0, t1], out_t, brk)))
     h_target = _panel_width(model, t1 - t0, n, panels)
     counts = _panel_counts(grid, h_target)
     n_coarse = max(1, (3 * n) // 4)
@@ -295,18 +295,25 @@ def _check_span(t_span: object) -> tuple[float, float]:
     return vals[0], vals[1]
 
 
-def _check_times(name: str, value: object, t0: float, t1: float, *, closed: bool):
+def _check_times(value: object, t0: float, t1: float) -> np.ndarray | None:
     if value is None:
         return None
-    arr = val.finite_vector(name, value)
+    arr = val.finite_vector("times", value)
     if arr.size == 0:
-        raise ValueError(f"{name} must not be empty")
+        raise ValueError("times must not be empty")
     if np.any(np.diff(arr) <= 0):
-        raise ValueError(f"{name} must be strictly increasing")
-    if closed and (arr[0] < t0 or arr[-1] > t1):
-        raise ValueError(f"{name} must lie in [t0, t1] = [{t0!r}, {t1!r}]")
-    if not closed and (arr[0] <= t0 or arr[-1] >= t1):
-        raise ValueError(f"{name} must lie strictly inside (t0, t1) = ({t0!r}, {t1!r})")
+        raise ValueError("times must be strictly increasing")
+    if arr[0] < t0 or arr[-1] > t1:
+        raise ValueError(f"times must lie in [t0, t1] = [{t0!r}, {t1!r}]")
+    return arr
+
+
+def _check_breakpoints(value: object, t0: float, t1: float) -> np.ndarray:
+    if value is None:
+        return np.empty(0)
+    arr = val.finite_vector("breakpoints", np.ravel(np.asarray(value, dtype=object)))
+    if arr.size and (arr.min() < t0 or arr.max() > t1):
+        raise ValueError(f"breakpoints must lie in [t0, t1] = [{t0!r}, {t1!r}]")
     return arr
 
 
