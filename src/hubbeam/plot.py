@@ -217,7 +217,14 @@ def save_animation(
     right.set_ylabel("deflection w [mm]")
     right.set_title("rotating hub frame", fontsize="medium")
     right.grid(True, alpha=0.3)
-    right.fill_between(positions, w_mm.min(axis=0), w_mm.max(axis=0), color="0.85")
+    right.fill_between(
+        positions,
+        w_mm.min(axis=0),
+        w_mm.max(axis=0),
+        color="0.85",
+        label="range over the maneuver",
+    )
+    right.legend(loc="lower left", fontsize="small")
     right.axhline(0.0, color="0.3", lw=0.8)
     (shape,) = right.plot([], [], color="C0", lw=2)
     label = right.text(0.02, 0.95, "", transform=right.transAxes, va="top")
