@@ -388,8 +388,16 @@ def test_bad_usage_in_a_subprocess(tmp_path):
 def test_help(tmp_path):
     proc = run("--help", cwd=tmp_path)
     assert proc.returncode == 0
-    for command in ("slew", "steer", "modes"):
+    for command in ("slew", "steer", "modes", "compare"):
         assert command in proc.stdout
+
+
+def test_compare_is_wired(tmp_path, monkeypatch, capsys):
+    assert call("compare", "--help") == 0
+    assert "usage: hubbeam compare" in capsys.readouterr().out
+    monkeypatch.chdir(tmp_path)
+    assert call("compare", "--beam", "nope.toml") == 2
+    assert "nope.toml: beam file not found" in capsys.readouterr().err
 
 
 # -- in process: exit code 1 and the progress bar -----------------------------------------
@@ -420,6 +428,9 @@ def test_progress_bar_only_on_a_terminal():
     assert tty.getvalue().startswith("\r[") and "\n" not in tty.getvalue()
     bar.clear()
     assert tty.getvalue().endswith("\r")
+    bar(0.2, "again")
+    bar(1.0, "done")  # done: erased, not drawn
+    assert "done" not in tty.getvalue() and tty.getvalue().endswith("\r")
     pipe = io.StringIO()
     quiet = cli.Progress(pipe)
     quiet(0.5, "planning")

@@ -5,6 +5,7 @@ Commands
 ``hubbeam slew``   rest-to-rest slew of the hub (default: the lab arm, 90 degrees in 2 s)
 ``hubbeam steer``  steer between two states given as JSON files
 ``hubbeam modes``  the modal table of a beam
+``hubbeam compare`` hubbeam's plan against other methods (:mod:`hubbeam.compare`)
 
 Exit codes: 0 success, 1 the requested accuracy was not reached, 2 bad usage or input.
 """
@@ -12,6 +13,7 @@ Exit codes: 0 success, 1 the requested accuracy was not reached, 2 bad usage or 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 import sys
 import threading
@@ -80,10 +82,14 @@ class Progress:
         self._shown = False
 
     def __call__(self, fraction: float, label: str) -> None:
-        """Show ``label`` with the bar filled to ``fraction`` (0..1)."""
+        """Show ``label`` with the bar filled to ``fraction`` (0..1); ``fraction >= 1`` means
+        done and erases the bar, so that whatever is printed next starts on a clean line."""
         if not self.enabled:
             return
-        f = min(max(fraction, 0.0), 1.0)
+        if fraction >= 1.0:
+            self.clear()
+            return
+        f = max(fraction, 0.0)
         n = round(f * self.width)
         bar = "#" * n + "-" * (self.width - n)
         self.stream.write(f"\r[{bar}] {100 * f:3.0f}% {label:<40.40}")
@@ -162,8 +168,12 @@ def _count(text: str) -> int:
 # -- the parser ---------------------------------------------------------------------------
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``hubbeam`` (all subcommands)."""
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser of ``hubbeam`` (all subcommands).
+
+    ``compare`` comes from :mod:`hubbeam.compare` (``add_compare_parser``); that module is
+    imported only when ``argv`` asks for it, so the other commands start faster.
+    """
     parser = argparse.ArgumentParser(
         prog="hubbeam",
         description="Exact steering of a rotating hub with an elastic beam: plan a maneuver, "
@@ -215,7 +225,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--beam", metavar="FILE.toml", help="beam file (default: the lab arm)")
     p.add_argument("-n", type=_count, default=6, metavar="N", help="number of modes (default 6)")
     p.set_defaults(func=_modes)
+
+    _add_compare(sub, argv)
     return parser
+
+
+COMPARE_HELP = "compare hubbeam's plan with Gramian, ZV/ZVD shaping and python-control"
+
+
+def _add_compare(sub: Any, argv: Sequence[str] | None) -> None:
+    if importlib.util.find_spec("hubbeam.compare") is None:  # pragma: no cover
+        return
+    words = sys.argv[1:] if argv is None else argv
+    command = next((a for a in words if not a.startswith("-")), None)
+    if command == "compare":
+        from .compare import add_compare_parser
+
+        add_compare_parser(sub)
+    else:  # listed in --help; never run (the real parser is used when asked for)
+        sub.add_parser("compare", help=COMPARE_HELP)
 
 
 def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
@@ -447,11 +475,13 @@ def _error(message: str) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``hubbeam`` with ``argv`` (default ``sys.argv[1:]``); return the exit code."""
-    parser = build_parser()
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     progress = Progress(sys.stderr)
     try:
-        return args.func(args, progress)
+        code = args.func(args, progress)
+        progress.clear()
+        return code
     except PrecisionError as exc:
         progress.clear()
         _error(str(exc))
