@@ -23,15 +23,22 @@ whole span so that smooth controls of high polynomial degree (a degree-800 Berns
 polynomial with random coefficients is resolved to rounding) are also integrated to
 rounding.
 
-On a panel ``[b - h, b]`` ending ``m`` panels before the end ``tau`` of its interval,
-``exp(-i omega (tau - s)) = exp(-i omega h m) * exp(-i omega h (1 - g) / 2)`` for the node
-``s = b - h (1 - g) / 2``. Both phases are formed directly (never by powers of a
-one-step factor), the large one ``omega h m`` in double-double arithmetic, so each phase
-factor is accurate to a few units in the last place even when ``omega (t1 - t0)`` is
-``1e6`` rad (plain float64 ``omega * (t1 - s)`` would carry an error of
-``1e-16 * omega (t1 - t0)``). The second factor does not depend on the panel, so the
-per-node work is a real matrix product and only one complex exponential per mode and panel
-is evaluated.
+Phases. Within an interval ending at ``tau`` the panels (width ``h``) are numbered
+``m = 0, 1, ...`` backwards from ``tau`` and grouped in blocks of ``B`` panels,
+``m = q B + r``. For the node ``s`` at offset ``u = (1 - g) / 2`` of its panel,
+``tau - s = h (q B + r + u)`` and
+
+    exp(-i omega (tau - s)) = exp(-i omega h B q) * exp(-i omega h (r + u)).
+
+Both phases are formed directly in double-double arithmetic (never by powers of a
+one-step factor), so each factor, and their product, is accurate to a few units in the
+last place even when ``omega (t1 - t0)`` is ``1e6`` rad (plain float64
+``omega * (t1 - s)`` would carry an error of ``1e-16 * omega (t1 - t0)``). The second
+factor is the same for every block (and for intervals of equal panel width), so the
+per-node work is a real matrix product, and complex exponentials are evaluated only per
+mode and block (about ``2 sqrt(K n)`` per mode for ``K`` panels instead of ``K n``).
+Sums over blocks use numpy's pairwise summation; the state is propagated exactly between
+consecutive grid times (output times and break points).
 
 Error estimate: the same panels are integrated again with a coarser Gauss-Legendre rule
 (``3/4`` of the nodes); :attr:`Simulation.error_estimate` is the 2-norm of the difference of
@@ -99,7 +106,8 @@ class Simulation:
         State at ``t1`` (read-only), whether or not ``t1`` is an output time.
     error_estimate : float
         Absolute 2-norm estimate of the integration error in ``x_final``: the difference from
-        the same panels integrated with a coarser Gauss-Legendre rule.
+        the same panels integrated with a coarser Gauss-Legendre rule. Rounding (about
+        ``1e-16 |x|``, more for very long spans) is not included.
     panels : int
         Number of Gauss-Legendre panels used over ``[t0, t1]``.
     nodes_per_panel : int
