@@ -207,8 +207,15 @@ def test_existing_output_needs_force(tmp_path):
     assert "exists" in proc.stderr and "--force" in proc.stderr
     assert "Traceback" not in proc.stderr and proc.stdout == ""
     assert [p.name for p in out.iterdir()] == ["mine.txt"]
+    # --force replaces previous outputs only, never a directory of something else
+    assert call("slew", "--modes", "1", "--out", str(out), "--force") == 2
+    assert [p.name for p in out.iterdir()] == ["mine.txt"]
+    (out / "mine.txt").unlink()
+    assert call("slew", "--modes", "1", "--out", str(out)) == 2  # empty, but exists
     assert call("slew", "--modes", "1", "--out", str(out), "--force") == 0
-    assert (out / "maneuver.json").exists() and not (out / "mine.txt").exists()
+    first = (out / "maneuver.json").read_text()
+    assert call("slew", "--modes", "2", "--out", str(out), "--force") == 0
+    assert (out / "maneuver.json").read_text() != first
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -141,6 +142,7 @@ def test_output_directory_new(tmp_path):
 def test_output_directory_existing_needs_force(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
+    (out / "maneuver.json").write_text("{}")
     (out / "keep").write_text("precious")
     with pytest.raises(OutputExistsError, match="--force"), output_directory(out):
         pytest.fail("must not be entered")  # pragma: no cover
@@ -151,6 +153,23 @@ def test_output_directory_existing_needs_force(tmp_path):
         (tmp / "new").write_text("2")
     assert sorted(p.name for p in out.iterdir()) == ["new"]
     assert leftovers(tmp_path) == []
+
+
+def test_force_never_replaces_foreign_directories(tmp_path, monkeypatch):
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "thesis.tex").write_text("years of work")
+    with pytest.raises(OutputExistsError, match="not a hubbeam output directory"):
+        check_output_directory(other, force=True)
+    monkeypatch.chdir(other)
+    (other / "maneuver.json").write_text("{}")
+    for p in (Path("."), tmp_path):
+        with pytest.raises(OutputExistsError, match="current directory"):
+            check_output_directory(p, force=True)
+    assert (other / "thesis.tex").read_text() == "years of work"
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    check_output_directory(empty, force=True)  # an empty directory may be replaced
 
 
 def test_output_directory_not_a_directory(tmp_path):

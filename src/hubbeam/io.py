@@ -120,7 +120,8 @@ def output_directory(path: str | Path, *, force: bool = False) -> Iterator[Path]
     path : str or Path
         The final directory. Its parent is created if needed.
     force : bool
-        Replace ``path`` if it exists. Without it an existing ``path`` is an error and is
+        Replace ``path`` if it exists and is empty or a previous output (see
+        :func:`check_output_directory`). Without it an existing ``path`` is an error and is
         never touched.
 
     Yields
@@ -132,7 +133,7 @@ def output_directory(path: str | Path, *, force: bool = False) -> Iterator[Path]
     Raises
     ------
     OutputExistsError
-        If ``path`` exists and ``force`` is false, or ``path`` is not a directory.
+        If ``path`` may not be replaced (:func:`check_output_directory`).
     """
     target = Path(path)
     check_output_directory(target, force)
@@ -157,15 +158,29 @@ def output_directory(path: str | Path, *, force: bool = False) -> Iterator[Path]
 def check_output_directory(path: str | Path, force: bool = False) -> None:
     """Raise :class:`OutputExistsError` unless ``path`` may be written as an output directory.
 
-    It may if it does not exist, or if it is a directory and ``force`` is true.
+    It may if it does not exist, or, with ``force``, if it is an empty directory or a
+    previous output (it holds a ``maneuver.json``). Even with ``force``, a directory with
+    other content, or one holding the current directory, is never replaced: a mistyped
+    ``--out . --force`` must not delete anything.
     """
     target = Path(path)
-    if target.exists() and not target.is_dir():
+    if not target.exists():
+        return
+    if not target.is_dir():
         raise OutputExistsError(f"{target} exists and is not a directory")
-    if target.exists() and not force:
+    if not force:
         raise OutputExistsError(
             f"output directory {target} exists; use --force to replace it or --out DIR to "
             "write elsewhere"
+        )
+    if Path.cwd().resolve().is_relative_to(target.resolve()):
+        raise OutputExistsError(
+            f"{target} is the current directory or contains it; refusing to replace it"
+        )
+    if any(target.iterdir()) and not (target / "maneuver.json").is_file():
+        raise OutputExistsError(
+            f"{target} is not empty and is not a hubbeam output directory (no maneuver.json); "
+            "--force replaces only those: choose another --out"
         )
 
 
