@@ -33,7 +33,7 @@ def test_every_method_has_a_row(small):
 
 
 def test_each_method_reaches_its_claim(small):
-    for name in ("hubbeam", "gramian", "zv", "zvd"):
+    for name in ("hubbeam", "gramian", "zv", "zvd", "zv-fit", "zvd-fit"):
         r = small.row(name)
         assert r.terminal_error <= 1e-9, name
         assert len(r.sensitivity) == len(ERRORS)
@@ -44,7 +44,11 @@ def test_each_method_reaches_its_claim(small):
     zv, zvd = small.row("zv"), small.row("zvd")
     assert zv.extension == pytest.approx(sum(math.pi / w for w in model.omega))
     assert zvd.extension == pytest.approx(2 * zv.extension)
-    assert small.row("hubbeam").extension == pytest.approx(0.0, abs=1e-12)
+    for name in ("hubbeam", "gramian", "zv-fit", "zvd-fit"):
+        assert small.row(name).extension == pytest.approx(0.0, abs=1e-12)
+    # fitting the shaped maneuver into the same duration costs peak acceleration
+    assert small.row("zv-fit").peak_control > zv.peak_control
+    assert small.row("zvd-fit").peak_control > zvd.peak_control
 
 
 def test_python_control_is_verified_not_trusted(small):
@@ -74,6 +78,12 @@ def test_python_control_failure_is_recorded():
     assert r.status == "raised"
     assert "controllable" in r.message
     assert "raised" in c.to_table()
+
+
+def test_fit_variant_that_does_not_fit_is_reported():
+    c = compare(lab_arm(), 1.0, 0.1, 1, truth_modes=1, frequency_errors=[0.0], methods=["zvd-fit"])
+    r = c.row("zvd-fit")
+    assert r.status == "raised" and "longer than the duration" in r.message
 
 
 def test_residual_definitions(small):

@@ -15,6 +15,10 @@ Methods
     Input shaping (:func:`hubbeam.shaping.shaped_rest_to_rest`): a rigid-body rest-to-rest
     profile of the same duration convolved with one ZV (ZVD) shaper per planned mode. The
     maneuver is longer by the shaper length (column ``extension``).
+``zv-fit``, ``zvd-fit``
+    The same shapers with the rigid-body profile shortened by the shaper length, so that the
+    shaped maneuver ends at ``t0 + duration`` like the others (at the price of a higher peak;
+    ``status = "raised"`` if the shapers alone are longer than ``duration``).
 ``python-control``
     ``control.flatsys.point_to_point`` on ``LinearFlatSystem`` of the same model (output
     ``theta``, its default polynomial basis), when python-control is importable. Where it
@@ -89,7 +93,7 @@ __all__ = [
 ]
 
 #: The methods of a comparison, in table order.
-METHODS = ("hubbeam", "gramian", "zv", "zvd", "python-control")
+METHODS = ("hubbeam", "gramian", "zv", "zvd", "zv-fit", "zvd-fit", "python-control")
 
 _NAN = float("nan")
 
@@ -486,8 +490,19 @@ def _plan_gramian(model: HubBeam, x0, x1, t0: float, t1: float) -> _Plan:
     )
 
 
-def _plan_shaped(model, angle, duration, t0, kind: str, profile: str) -> _Plan:
-    s = shaped_rest_to_rest(model, angle, duration, t0=t0, shaper=kind, profile=profile)
+def _plan_shaped(model, angle, duration, t0, method: str, profile: str) -> _Plan:
+    kind = method.removesuffix("-fit")
+    base = duration
+    if method.endswith("-fit"):
+        # the train depends only on the frequencies: its length is known before the profile
+        length = shaped_rest_to_rest(model, angle, duration, shaper=kind).shaper_length
+        base = duration - length
+        if not base > 1e-9 * duration:
+            raise ValueError(
+                f"the {kind.upper()} shapers last {length:.4g} s, longer than the duration "
+                f"{duration:g} s: nothing is left for the rigid-body profile"
+            )
+    s = shaped_rest_to_rest(model, angle, base, t0=t0, shaper=kind, profile=profile)
     # a bang-bang command jumps at every breakpoint: the simulator needs them all as panel
     # edges. The smooth one only has jumps in v''' there; align them when they are few.
     bp = s.breakpoints if profile == "bang-bang" or s.breakpoints.size <= 2048 else None
@@ -498,7 +513,10 @@ def _plan_shaped(model, angle, duration, t0, kind: str, profile: str) -> _Plan:
         plan_time=s.plan_time,
         precision="float64",
         breakpoints=bp,
-        message=f"{s.n_impulses} impulses, shaper length {s.shaper_length:.4f} s",
+        message=(
+            f"{s.n_impulses} impulses, shaper length {s.shaper_length:.4f} s, "
+            f"rigid profile {s.duration:.4f} s"
+        ),
     )
 
 
@@ -831,7 +849,7 @@ def compare(
                     plan = _plan_hubbeam(model, angle, duration, t0)
                 elif method == "gramian":
                     plan = _plan_gramian(model, x0, x1, t0, t1)
-                elif method in ("zv", "zvd"):
+                elif method in ("zv", "zvd", "zv-fit", "zvd-fit"):
                     plan = _plan_shaped(model, angle, duration, t0, method, shaping_profile)
                 else:
                     plan = _plan_python_control(model, x0, x1, t0, t1)
