@@ -44,7 +44,7 @@ from .model import HubBeam
 
 __all__ = ["build_parser", "main"]
 
-#: Figures written by ``slew`` and ``steer``: file name -> what it shows.
+#: Figures written by ``slew`` and ``steer`` (key in ``maneuver.json`` -> file name).
 FIGURES = {
     "hub": "hub.png",
     "control": "control.png",
@@ -273,12 +273,6 @@ def _beam(path: str | None) -> Beam:
     return lab_arm() if path is None else load_beam(path)
 
 
-def _model(beam: Beam, n_modes: int) -> HubBeam:
-    if beam.hub_inertia is None:  # pragma: no cover - beam files always have one
-        raise UsageError(f"beam {beam.name!r} has no hub_inertia; torques need it")
-    return HubBeam(beam, n_modes)
-
-
 def _out_dir(args: argparse.Namespace, beam: Beam, suffix: str = "") -> Path:
     return Path(args.out) if args.out else Path("hubbeam-out") / f"{beam.name}{suffix}"
 
@@ -289,7 +283,7 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
     beam = _beam(args.beam)
     out = _out_dir(args, beam)
     check_output_directory(out, args.force)
-    model = _model(beam, args.modes)
+    model = HubBeam(beam, args.modes)
     label = f"planning and verifying ({args.modes} modes)"
     maneuver = progress.run(0.05, label, rest_to_rest, model, math.radians(args.angle), args.time)
     inputs = {
@@ -309,7 +303,7 @@ def _steer(args: argparse.Namespace, progress: Progress) -> int:
     beam = _beam(args.beam)
     out = _out_dir(args, beam, "-steer")
     check_output_directory(out, args.force)
-    model = _model(beam, args.modes)
+    model = HubBeam(beam, args.modes)
     x0 = read_state(args.start, model)
     x1 = read_state(args.end, model)
     t0 = args.t0
@@ -394,19 +388,17 @@ def write_figures(
     )
     positions = np.linspace(0.0, beam.length, 121)
     times = np.linspace(maneuver.t0, maneuver.t1, SNAPSHOTS)
+    _, shapes = _beam_motion(maneuver, times, positions)
     plot.save_figure(
         plot.shapes_figure(
-            positions,
-            times,
-            _deflections(maneuver, times, positions),
-            title=f"Beam shape in the rotating hub frame: {title}",
+            positions, times, shapes, title=f"Beam shape in the rotating hub frame: {title}"
         ),
         out / FIGURES["shapes"],
     )
     if not animate:
         return
     times = np.linspace(maneuver.t0, maneuver.t1, ANIMATION_FRAMES)
-    theta = maneuver.model.physical(np.asarray(maneuver.state(times)))[0]
+    theta, shapes = _beam_motion(maneuver, times, positions)
 
     def tick(i: int, n: int) -> None:
         progress(0.7 + 0.3 * (i + 1) / n, f"animation frame {i + 1}/{n}")
@@ -416,15 +408,19 @@ def write_figures(
         times,
         theta,
         positions,
-        _deflections(maneuver, times, positions),
+        shapes,
         offset=beam.offset,
         title=title,
         progress=tick,
     )
 
 
-def _deflections(maneuver: Any, times: np.ndarray, positions: np.ndarray) -> np.ndarray:
-    return maneuver.model.deflection(np.asarray(maneuver.state(times)), positions)
+def _beam_motion(
+    maneuver: Any, times: np.ndarray, positions: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Hub angle [rad] at ``times`` and deflection [m], shape ``(len(times), len(positions))``."""
+    x = np.asarray(maneuver.state(times))
+    return maneuver.model.physical(x)[0], maneuver.model.deflection(x, positions)
 
 
 def summary(doc: dict[str, Any], headline: str, out: Path) -> str:

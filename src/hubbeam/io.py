@@ -579,9 +579,10 @@ def read_maneuver(path: str | Path) -> ManeuverRecord:
         )
         model = HubBeam(beam, int(doc["modal"]["n_modes"]))
         m = doc["maneuver"]
+        float(doc["verification"]["rtol"])  # needed by replan
         x0 = model.check_state(m["x0"], "x0")
         x1 = model.check_state(m["x1"], "x1")
-        record = ManeuverRecord(
+        return ManeuverRecord(
             document=doc,
             beam=beam,
             model=model,
@@ -591,12 +592,10 @@ def read_maneuver(path: str | Path) -> ManeuverRecord:
             t1=float(m["t1"]),
             trajectory=m.get("trajectory"),
         )
-        record.verification["rtol"]
     except KeyError as exc:
         raise InputFileError(f"{p}: missing field {exc}") from None
     except (TypeError, ValueError) as exc:
         raise InputFileError(f"{p}: invalid content: {exc}") from None
-    return record
 
 
 def _load_json(p: Path) -> Any:
