@@ -55,6 +55,35 @@ def _float_or_inf(x: fmpq) -> float:
         return math.inf if x > 0 else -math.inf
 
 
+def float64_formulas(omega: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The same corrected closed formulas (c_j, Phi) evaluated naively in float64 numpy."""
+    w2 = omega**2
+    with np.errstate(all="ignore"):
+        c0 = 1.0 / np.prod(w2)
+        diff = w2[:, None] - w2[None, :]
+        np.fill_diagonal(diff, 1.0)
+        ratio = w2[:, None] / diff
+        np.fill_diagonal(ratio, 1.0)
+        c = -c0 / (omega * b) * np.prod(ratio, axis=0)
+        n = 2 * omega.size + 2
+        phi = np.zeros((n, n))
+        phi[0, 0] = phi[1, 1] = c0
+        powers = (-w2)[None, :] ** np.arange(omega.size + 1)[:, None] * c  # (N+1, N)
+        phi[0::2, 2::2] = powers
+        phi[1::2, 3::2] = powers * omega
+    return phi
+
+
+def float64_verdict(phi: np.ndarray, exact_nonzero: int) -> str:
+    """inf/nan entries, and nonzero entries lost to underflow (exact count given)."""
+    bad = int(np.sum(~np.isfinite(phi)))
+    lost = exact_nonzero - bad - int(np.count_nonzero(phi[np.isfinite(phi)]))
+    parts = [f"{bad} inf/nan"] if bad else []
+    if lost > 0:
+        parts.append(f"{lost} underflow")
+    return ", ".join(parts) or "finite"
+
+
 def control_baseline(model: HubBeam, charpoly: tuple[fmpq, ...]) -> tuple[float | None, str]:
     """python-control's reachable canonical form in float64: (time, verdict)."""
     try:
@@ -103,8 +132,8 @@ def main() -> None:
     print("Brunovsky form of the unit beam (l = 1, c = 1, d = 0.5), explicit corrected formulas")
     print(
         f"{'N':>4} {'precision':>9} {'similarity':>10} {'input':>8} {'conds':>8} "
-        f"{'build s':>8} {'verify s':>8} {'float64':>7} {'rounded sim':>11} "
-        f"{'control s':>9} {'ratio':>7}  python-control"
+        f"{'build s':>8} {'verify s':>8} {'fits':>4} {'rounded':>8} "
+        f"{'np64 s':>8} {'ratio':>6} {'np64 Phi':>14} {'ctrl s':>7} {'ratio':>6}  python-control"
     )
     first_unrepresentable = None
     first_rounded_bad = None
@@ -121,18 +150,23 @@ def main() -> None:
         if fits:
             try:
                 rs = form.rounded_float64().residuals().similarity
-                rounded = f"{rs:.1e}"
+                rounded = f"{rs:8.1e}"
                 if rs > 1e-6 and first_rounded_bad is None:
                     first_rounded_bad = n
             except (Float64RangeError, PrecisionError) as exc:
                 rounded = type(exc).__name__
+        t_np = best_time(lambda model=model: float64_formulas(model.omega, model.b))
+        nonzero = 2 + 2 * n * (n + 1)  # nonzero entries of the exact Phi
+        np_verdict = float64_verdict(float64_formulas(model.omega, model.b), nonzero)
         t_ctrl, verdict = control_baseline(model, form.charpoly)
-        ratio = f"{t_build / t_ctrl:7.2f}" if t_ctrl else "      -"
-        ctrl = f"{t_ctrl:9.4f}" if t_ctrl is not None else "        -"
+        ok = verdict.startswith("coefficient")
+        ratio = f"{t_build / t_ctrl:6.1f}" if ok and t_ctrl else "     -"
+        ctrl = f"{t_ctrl:7.4f}" if t_ctrl is not None else "      -"
         print(
             f"{n:4d} {form.precision!s:>9} {res.similarity:10.1e} {res.input:8.1e} "
-            f"{res.conditions:8.1e} {t_build:8.4f} {t_res:8.3f} {'yes' if fits else 'no':>7} "
-            f"{rounded:>11} {ctrl} {ratio}  {verdict}",
+            f"{res.conditions:8.1e} {t_build:8.4f} {t_res:8.3f} {'yes' if fits else 'no':>4} "
+            f"{rounded:>8} {t_np:8.5f} {t_build / t_np:6.0f} {np_verdict:>14} {ctrl} {ratio}  "
+            f"{verdict}",
             flush=True,
         )
 

@@ -359,3 +359,54 @@ def test_form_is_frozen_and_described():
     assert form.n_modes == 2 and form.n_states == 6
     assert form.method == "explicit" and form.formulas == "corrected"
     assert "BrunovskyForm" in repr(form)
+
+
+# -- the rest of Theorem 1 and Lemma 1, and Theorem 2's control law (3.11) ------------------
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5])
+def test_det_phi_and_lemma_1_as_printed(n):
+    omega = [0.7, 3.0, 11.0, 1.9, 5.5][:n]
+    model = HubBeam.from_modal(omega, [1.0, -0.2, 0.05, 0.3, -1.1][:n])
+    form = brunovsky(model, c0=3, precision="exact")
+    w2 = [q(x) ** 2 for x in omega]
+    pc, pw, vdm = form.c0, fmpq(1), fmpq(1)
+    for j in range(n):
+        pc *= form.h[2 + 2 * j]
+        pw *= q(omega[j])
+        for i in range(j):
+            vdm *= w2[j] - w2[i]
+    assert form.Phi.det() == pc**2 * pw**5 * vdm**2
+    # (2.3): (W^-1)_{kp} = prod_{i!=k} 1/(w_i^2 - w_k^2) * e_{N-p}(w^2 without w_k)
+    wi = fmpq_mat([[(-x) ** k for x in w2] for k in range(n)]).inv()
+    for k in range(n):
+        e = elementary_symmetric([w2[i] for i in range(n) if i != k])
+        pr = fmpq(1)
+        for i in range(n):
+            if i != k:
+                pr /= w2[i] - w2[k]
+        assert [wi[k, p - 1] for p in range(1, n + 1)] == [pr * e[n - p] for p in range(1, n + 1)]
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_control_law_3_11_drives_the_model(n):
+    """x = Phi^-1 (y, y', ..., y^(n-1)) solves x' = A x + b v with v from (3.11), exactly."""
+    from flint import fmpq_poly
+
+    model = HubBeam.from_modal([1.5, 4.0, 9.0][:n], [-0.6, 0.2, 0.1][:n])
+    form = brunovsky(model, c0=Fraction(2, 3), precision="exact")
+    ns = model.n_states
+    y = fmpq_poly([fmpq(k % 5 - 2, k + 1) for k in range(ns + 4)])
+    ders = [y]
+    for _ in range(ns):
+        ders.append(ders[-1].derivative())
+    v = ders[ns]
+    for p, g in enumerate(form.gamma, start=1):
+        v += g * ders[2 * p]
+    v = v / form.alpha
+    pinv = form.Phi.inv()
+    x = [sum((pinv[i, k] * ders[k] for k in range(ns)), fmpq_poly([])) for i in range(ns)]
+    a, bb = exact_A_b(model)
+    for i in range(ns):
+        rhs = sum((a[i, j] * x[j] for j in range(ns)), fmpq_poly([])) + bb[i, 0] * v
+        assert x[i].derivative() == rhs
