@@ -508,3 +508,11 @@ def test_bernstein_class_like_numpy_polynomial():
     assert np.allclose(p(t), ref(t), atol=1e-12)
     assert np.allclose(p.deriv()(t), ref.deriv()(t), atol=1e-11)
     assert np.allclose(p.deriv(2)(t), ref.deriv(2)(t), atol=1e-10)
+
+
+def test_elevate_integer_coefficients():
+    """Elevation must not change the polynomial whatever the dtype of the input."""
+    c = np.array([0, 3, 1])
+    e = bz.elevate(c)
+    for t in RATIONAL_POINTS:
+        assert float(bern_exact(e, t)) == pytest.approx(float(bern_exact(c, t)), abs=1e-15)

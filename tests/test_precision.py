@@ -432,3 +432,40 @@ def test_bernstein_input_both_backends(n):
             v = arb_value(p, t)
             exact = poly_eval(ref, frac(t))
             assert holds(v, exact)
+
+
+def test_arb_mul_linear_accepts_complex_slope():
+    """Like the float64 backend, ``p (r0 + r1 tau)`` for any real/complex ``r0``, ``r1``."""
+    fb = Float64Backend(2)
+    pf = fb.mul_linear(np.array([1.0, 3.0]), 1.0, 1j)  # (1 + 2 tau)(1 + i tau)
+    for t in (0.0, 0.5, 1.0):
+        assert complex(fb.values(pf, np.array([t]))[0]) == pytest.approx(
+            (1 + 2 * t) * (1 + 1j * t)
+        )
+    be = ArbBackend(128, 2)
+    with be:
+        p = flint.arb_poly([1, 2])
+        q = be.mul_linear(p, be.real(1.0), be.imag_unit())
+        for got, ref in zip(q.coeffs(), [1, 2 + 1j, 2j], strict=True):
+            assert got.contains(flint.acb(ref.real, ref.imag) if isinstance(ref, complex) else ref)
+
+
+def test_arb_hermite_rejects_overdetermined_data():
+    """With ``2 m > n + 1`` no degree-``n`` polynomial has the data in general; the float64
+    backend refuses, and the arb backend must not return a polynomial that misses it."""
+    fb = Float64Backend(4)
+    with pytest.raises(ValueError):
+        fb.hermite(np.array([1.0, 2.0, 3.0]), np.zeros(3), 4)
+    be = ArbBackend(128, 4)
+    with be:
+        d0 = [be.real(1.0), be.real(2.0), be.real(3.0)]
+        d1 = [be.real(0.0)] * 3
+        try:
+            p = be.hermite(d0, d1, 4)
+        except ValueError:
+            return
+        d = p
+        for i in range(3):
+            assert d(flint.arb(0)).contains(d0[i]), i
+            assert d(flint.arb(1)).contains(d1[i]), i
+            d = d.derivative()

@@ -458,3 +458,74 @@ def test_smooth_blend_arb_matches_float():
     sf = fam.control(Float64Backend(fam.degree(2)), p)
     t = np.linspace(p.t0, p.t1, 41)
     assert np.max(np.abs(sa(t)[0] - sf(t)[0])) <= 1e-10 * peak(sf, p)
+
+
+@pytest.mark.parametrize("family", FAMILIES, ids=family_id)
+def test_control_reaches_target_partially_excited(family):
+    """Modes at rest at both ends are skipped by the planner; the others must still land."""
+    p0 = make_problem(900, 3)
+    x0, x1 = p0.x0.copy(), p0.x1.copy()
+    x0[2:4] = 0.0  # mode 1 at rest at both ends
+    x1[2:4] = 0.0
+    x0[6:8] = 0.0  # mode 3 excited only at the end
+    p = Problem(p0.omega, p0.b, x0, x1, p0.t0, p0.t1)
+    be = Float64Backend(family.degree(3))
+    series = family.control(be, p)
+    sol = simulate(p, scalar_control(series))
+    scale = max(np.linalg.norm(x0), np.linalg.norm(x1), peak(series, p) * p.T)
+    assert np.linalg.norm(sol.y[:, -1] - x1) <= 1e-11 * scale
+    x = planned_state(family, be, p, np.array([p.t0, p.t1]))
+    assert np.allclose(x[:, 0], x0, atol=1e-10 * scale)
+    assert np.allclose(x[:, 1], x1, atol=1e-10 * scale)
+
+
+def test_state_arb_matches_float():
+    p = make_problem(950, 2)
+    t = np.linspace(p.t0, p.t1, 23)
+    for family in FAMILIES:
+        fb = Float64Backend(family.degree(2))
+        xf = planned_state(family, fb, p, t)
+        ab = ArbBackend(320, family.degree(2))
+        with ab:
+            xa = planned_state(family, ab, p, t)
+        assert np.max(np.abs(xa - xf)) <= 1e-11 * np.abs(xa).max(), family.name
+        assert np.allclose(xa[:, 0], p.x0, atol=1e-13 * np.abs(xa).max())
+        assert np.allclose(xa[:, -1], p.x1, atol=1e-13 * np.abs(xa).max())
+
+
+@pytest.mark.parametrize(
+    "family", [FreeMotionBlend(), FreeMotionBlend(SmoothTransition(2.0))], ids=family_id
+)
+def test_blend_every_mode_excited_beam(family):
+    """MATH.md section 7's hard case on the l = c = 1, d = 0.5 beam (N = 8, T = 2): every
+    mode excited, brought to rest. The planned state hits both ends and satisfies
+    ``x(t1) = x0 + int (A x + b v)`` (quadrature resolving the fastest mode)."""
+    from hubbeam import Beam
+
+    n = 8
+    model = HubBeam(Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5), n)
+    j = np.arange(1, n + 1)
+    x0 = np.zeros(2 * n + 2)
+    x0[2::2] = model.omega * 0.01 / j**2  # xi = omega q
+    x0[3::2] = 0.01 * model.omega / j**2  # eta = q'
+    x1 = np.zeros(2 * n + 2)
+    x1[0] = 1.0
+    p = Problem(model.omega, model.b, x0, x1, 0.0, 2.0)
+    be = Float64Backend(family.degree(n))
+    control = family.control(be, p)
+    ends = planned_state(family, be, p, np.array([p.t0, p.t1]))
+    scale = np.abs(x0).max() + 1.0
+    assert np.allclose(ends[:, 0], x0, rtol=0, atol=1e-13 * scale)
+    assert np.allclose(ends[:, 1], x1, rtol=0, atol=1e-13 * scale)
+    A, bv = model.A, model.b_vector
+    series, free = family.state(be, p)
+    assert free
+
+    def rhs(t):
+        x = series(t) + free_motion(p.omega, x0, p.t0, t)
+        return A @ x + bv[:, None] * control(t)[0]
+
+    integral = gauss_integral(rhs, p.t0, p.t1, panels=200, nodes=24)
+    resid = x1 - x0 - integral
+    size = np.abs(rhs(np.linspace(p.t0, p.t1, 2001))).max() * p.T
+    assert np.max(np.abs(resid)) <= 1e-12 * size
