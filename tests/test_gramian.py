@@ -74,7 +74,7 @@ def test_terminal_error_by_simulation(n, precision):
     assert err <= 1e-8
     assert ctrl.terminal_error <= 1e-8
     if precision == "multiprecision":
-        assert ctrl.precision.startswith("arb-")
+        assert ctrl.precision.startswith("arb")
     elif precision == "float64":
         assert ctrl.precision == "float64"
 
@@ -134,7 +134,7 @@ def test_auto_switches_to_multiprecision_when_float64_is_inaccurate():
     f64 = minimum_energy(model, x0, x1, 0.0, 0.2, precision="float64")
     auto = minimum_energy(model, x0, x1, 0.0, 0.2, rtol=1e-6)
     assert f64.terminal_error > 1e-6
-    assert auto.precision.startswith("arb-")
+    assert auto.precision.startswith("arb")
     assert auto.terminal_error < f64.terminal_error
     sim = simulate(model, auto.control, x0, (0.0, 0.2))
     sim64 = simulate(model, f64.control, x0, (0.0, 0.2))

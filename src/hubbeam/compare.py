@@ -128,7 +128,7 @@ class MethodResult:
     message : str
         Exception text or notes (precision, impulse count, python-control's own claim).
     precision : str
-        Working precision of the plan (``"float64"``, ``"arb-256"``, ...).
+        Working precision of the plan (``"float64"``, ``"arb256"``, ...).
     t0, t1 : float
         The maneuver's interval [s].
     duration : float

@@ -287,7 +287,7 @@ class MinimumEnergyControl:
     coefficients : ndarray
         ``mu``, shape ``(2 N + 2,)``, in the order of the state.
     precision : str
-        ``"float64"`` (Van Loan expm) or ``"arb-<bits>"`` (closed form in ball arithmetic).
+        ``"float64"`` (Van Loan expm) or ``"arbNNN"`` (NNN bits) (closed form in ball arithmetic).
     plan_time : float
         Wall-clock time of the planning [s].
     peak_control : float
@@ -464,7 +464,7 @@ def minimum_energy(
                 requested=rtol,
             )
         mu, err, used = found
-        prec_name = f"arb-{used}"
+        prec_name = f"arb{used}"
     plan_time = time.perf_counter() - start
     omega = np.array(model.omega, dtype=float)
     omega.setflags(write=False)
