@@ -287,7 +287,7 @@ class MinimumEnergyControl:
     coefficients : ndarray
         ``mu``, shape ``(2 N + 2,)``, in the order of the state.
     precision : str
-        ``"float64"`` (Van Loan expm) or ``"arbNNN"`` (NNN bits) (closed form in ball arithmetic).
+        ``"float64"`` (Van Loan expm) or ``"arbNNN"`` (closed form in NNN-bit ball arithmetic).
     plan_time : float
         Wall-clock time of the planning [s].
     peak_control : float
