@@ -84,6 +84,17 @@ def float64_verdict(phi: np.ndarray, exact_nonzero: int) -> str:
     return ", ".join(parts) or "finite"
 
 
+def max_relative_difference(balls, exact) -> float:
+    """max_j |mid(ball_j) - exact_j| / |exact_j| over the nonzero exact entries."""
+    from hubbeam.canonical import _exact  # the exact midpoint of a ball
+
+    worst = fmpq(0)
+    for x, y in zip(balls, exact, strict=True):
+        if y != 0:
+            worst = max(worst, abs(_exact(x) - y) / abs(y))
+    return float(worst) if worst == 0 or float(worst) > 0 else 5e-324
+
+
 def control_baseline(model: HubBeam, charpoly: tuple[fmpq, ...]) -> tuple[float | None, str]:
     """python-control's reachable canonical form in float64: (time, verdict)."""
     try:
@@ -179,19 +190,22 @@ def main() -> None:
     print()
     print("ball arithmetic at estimate_bits(omega), explicit and generic routes")
     print(
-        f"{'N':>4} {'method':>8} {'bits':>5} {'worst residual':>14} {'build s':>8} {'verify s':>8}"
+        f"{'N':>4} {'method':>8} {'bits':>5} {'worst residual':>14} {'build s':>8} "
+        f"{'verify s':>8} {'h vs exact':>10}"
     )
     for n in args.ball_n:
         if n > args.max_n:
             continue
         model = HubBeam(BEAM, n)
         bits = estimate_bits(model.omega)
+        exact = brunovsky(model, precision="exact")
         for method in ("explicit", "generic"):
             form, t_build = timed(brunovsky, model, precision=bits, method=method)
             res, t_res = timed(form.residuals)
+            diff = max_relative_difference(form.h, exact.h)
             print(
                 f"{n:4d} {method:>8} {form.precision!s:>5} {res.worst:14.1e} "
-                f"{t_build:8.3f} {t_res:8.2f}",
+                f"{t_build:8.3f} {t_res:8.2f} {diff:10.1e}",
                 flush=True,
             )
 

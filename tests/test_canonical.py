@@ -351,6 +351,12 @@ def test_bad_options(kwargs, error):
         brunovsky(beam_model(2), **kwargs)
 
 
+def test_explicit_needs_modal_data():
+    pytest.importorskip("control")
+    with pytest.raises(TypeError, match="generic"):
+        brunovsky(beam_model(2).to_statespace())
+
+
 def test_form_is_frozen_and_described():
     form = brunovsky(beam_model(2))
     assert isinstance(form, BrunovskyForm)

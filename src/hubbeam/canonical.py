@@ -302,7 +302,8 @@ class BrunovskyForm:
 
     Build it with :func:`brunovsky`. The numbers are exact rationals (:class:`flint.fmpq`,
     ``precision == "exact"``) or :class:`flint.arb` balls (``precision`` = bits); use the
-    ``*_float64()`` accessors for numpy arrays.
+    ``*_float64()`` accessors for numpy arrays. Arithmetic on ball values rounds to the
+    global ``flint.ctx.prec`` (53 bits by default): raise it to ``precision`` first.
 
     Attributes
     ----------
@@ -825,6 +826,11 @@ def brunovsky(
         c0q = _to_fmpq(c0)
         if c0q == 0:
             raise ValueError("c0 must be nonzero (c0 = 0 gives h = 0)")
+    if method == "explicit" and not (hasattr(model, "omega") and hasattr(model, "b")):
+        raise TypeError(
+            "method='explicit' needs modal data (a HubBeam with omega and b); use "
+            "method='generic' for a general single-input (A, B)"
+        )
     sysm = _System.from_model(model)
     if method == "explicit":
         n_modes = int(model.n_modes)
