@@ -32,7 +32,7 @@ def elevate(c: np.ndarray) -> np.ndarray:
     c = np.asarray(c)
     n = c.shape[-1] - 1
     k = np.arange(1, n + 1) / (n + 1)
-    out = np.empty((*c.shape[:-1], n + 2), dtype=c.dtype)
+    out = np.empty((*c.shape[:-1], n + 2), dtype=np.result_type(c, float))
     out[..., 0] = c[..., 0]
     out[..., -1] = c[..., -1]
     out[..., 1:-1] = k * c[..., :-1] + (1.0 - k) * c[..., 1:]

@@ -164,6 +164,8 @@ class ArbBackend:
         """
         f = self.flint
         m = len(d0)
+        if len(d1) != m or 2 * m > n + 1:
+            raise ValueError("need the same number m of derivatives at both ends, 2 m <= n + 1")
         c = [f.arb(0)] * (n + 1)
         for k in range(m):
             s0 = f.arb(0)
@@ -195,11 +197,10 @@ class ArbBackend:
         return p.derivative()
 
     def mul_linear(self, p, r0, r1):
-        lin = type(p)([r0, r1]) if not isinstance(r0, self.flint.acb) else None
-        if lin is None:
-            lin = self.flint.acb_poly([r0, r1])
-            p = self.flint.acb_poly(p)
-        return p * lin
+        f = self.flint
+        if isinstance(r0, f.acb) or isinstance(r1, f.acb) or isinstance(p, f.acb_poly):
+            return f.acb_poly(p) * f.acb_poly([r0, r1])
+        return p * f.arb_poly([r0, r1])
 
     def fit(self, p):
         return p
@@ -222,7 +223,8 @@ class ArbBackend:
         nodes = self._nodes(m)
         out = []
         for p in polys:
-            vals = p.evaluate(nodes) if p.degree() >= 0 else [self.flint.arb(0)] * m
+            # node by node: multipoint evaluation widens the balls by many orders of magnitude
+            vals = [p(x) for x in nodes] if p.degree() >= 0 else [self.flint.arb(0)] * m
             mids = np.array([_mid(v) for v in vals])
             rads = np.array([_rad(v) for v in vals])
             scale = np.max(np.abs(mids)) if mids.size else 0.0

@@ -258,7 +258,7 @@ def _check_rtol(rtol: object) -> float:
 
 def _precisions(precision: object, n_modes: int, degree: int) -> list:
     if precision == "auto":
-        start = 64 * -(-(4 * degree + 256) // 64)
+        start = 64 * -(-(2 * degree + 192) // 64)
         bits = []
         b = start
         while b <= MAX_BITS:
