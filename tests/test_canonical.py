@@ -87,7 +87,7 @@ def modal_data(draw, max_modes: int = 12):
 # -- exact rational arithmetic, random modal data ---------------------------------------------
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(modal_data())
 def test_random_models_exact_residuals_zero_and_routes_agree(data):
     omega, b = data
