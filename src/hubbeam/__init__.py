@@ -8,6 +8,7 @@ The public API lives here; the modules behind it may move.
 
 from .beam import Beam, Modes, lab_arm
 from .bernstein import Bernstein
+from .canonical import BrunovskyForm, brunovsky
 from .errors import PrecisionError, UncontrollableError
 from .model import HubBeam
 from .simulate import Simulation, simulate
@@ -17,6 +18,7 @@ from .trajectory import FreeMotionBlend, MinimalPolynomial, MinimalTransition, S
 __all__ = [
     "Beam",
     "Bernstein",
+    "BrunovskyForm",
     "FreeMotionBlend",
     "HubBeam",
     "Maneuver",
@@ -28,6 +30,7 @@ __all__ = [
     "SmoothTransition",
     "UncontrollableError",
     "Verification",
+    "brunovsky",
     "lab_arm",
     "rest_to_rest",
     "simulate",
