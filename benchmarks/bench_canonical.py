@@ -84,15 +84,21 @@ def float64_verdict(phi: np.ndarray, exact_nonzero: int) -> str:
     return ", ".join(parts) or "finite"
 
 
-def max_relative_difference(balls, exact) -> float:
-    """max_j |mid(ball_j) - exact_j| / |exact_j| over the nonzero exact entries."""
+def max_relative_difference(balls, exact) -> str:
+    """max_j |mid(ball_j) - exact_j| / |exact_j| over the nonzero exact entries, printed."""
+    from flint import arb, ctx
+
     from hubbeam.canonical import _exact  # the exact midpoint of a ball
 
     worst = fmpq(0)
     for x, y in zip(balls, exact, strict=True):
         if y != 0:
             worst = max(worst, abs(_exact(x) - y) / abs(y))
-    return float(worst) if worst == 0 or float(worst) > 0 else 5e-324
+    old, ctx.prec = ctx.prec, 64
+    try:
+        return "0" if worst == 0 else arb(worst).str(2, radius=False)
+    finally:
+        ctx.prec = old
 
 
 def control_baseline(model: HubBeam, charpoly: tuple[fmpq, ...]) -> tuple[float | None, str]:
@@ -205,7 +211,7 @@ def main() -> None:
             diff = max_relative_difference(form.h, exact.h)
             print(
                 f"{n:4d} {method:>8} {form.precision!s:>5} {res.worst:14.1e} "
-                f"{t_build:8.3f} {t_res:8.2f} {diff:10.1e}",
+                f"{t_build:8.3f} {t_res:8.2f} {diff:>10}",
                 flush=True,
             )
 
