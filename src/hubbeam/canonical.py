@@ -406,9 +406,10 @@ class BrunovskyForm:
     def Phi_float64(self) -> np.ndarray:
         """``Phi`` as float64. Raises :class:`Float64RangeError` if an entry does not fit.
 
-        The entries ``c_j (-omega_j^2)^m`` overflow float64 from about N = 38 for the unit
-        beam (l = 1, c = 1); even below that, a float64 ``Phi`` is far too ill-conditioned to
-        be inverted (see ``docs/canonical.md``).
+        The entries ``c_j (-omega_j^2)^m`` leave the float64 range from N = 38 for the unit
+        beam (l = 1, c = 1, d = 0.5; with ``alpha = 1`` the ``c_j`` underflow, with ``c0 = 1``
+        ``Phi`` overflows from N = 44). Even below that, a float64 ``Phi`` no longer satisfies
+        ``Phi A Phi^{-1} = A_c`` to 1e-6 from N = 5 (see ``docs/canonical.md``).
         """
         n = self.n_states
         return np.array(
