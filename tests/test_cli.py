@@ -374,6 +374,9 @@ def test_bad_beam_file_in_a_subprocess(tmp_path):
         ["modes", "-n", "0"],
         ["steer", "--from", "a.json"],
         ["steer", "--from", "a.json", "--to", "b.json", "--time", "1", "--t1", "2"],
+        ["slew", "--rtol", "0"],
+        ["slew", "--rtol", "1.5"],
+        ["slew", "--trajectory", "gevrey"],
         ["nonsense"],
         [],
     ],
@@ -384,6 +387,22 @@ def test_bad_usage_exits_2(tmp_path, monkeypatch, capsys, args):
     err = capsys.readouterr().err
     assert err and "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_slew_smooth_trajectory(tmp_path, monkeypatch, capsys):
+    """--trajectory smooth plans with the free-motion blend and is recorded in the JSON."""
+    monkeypatch.chdir(tmp_path)
+    assert call("slew", "--modes", "6", "--trajectory", "smooth", "--rtol", "1e-8") == 0
+    doc = json.loads((tmp_path / "hubbeam-out/lab-arm/maneuver.json").read_text())
+    text = json.dumps(doc)
+    assert "free-motion-blend(smooth" in text
+    record = read_maneuver(tmp_path / "hubbeam-out/lab-arm")
+    again = record.replan()
+    assert again.trajectory.name.startswith("free-motion-blend(smooth")
+    model = HubBeam(lab_arm(), 6)
+    paper = rest_to_rest(model, math.pi / 2, 2.0)
+    assert again.peak_control < paper.peak_control  # the point of the option
+    assert relative_error(model, again) <= 1e-8
 
 
 def test_bad_usage_in_a_subprocess(tmp_path):

@@ -13,6 +13,7 @@ Exit codes: 0 success, 1 the requested accuracy was not reached, 2 bad usage or 
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib.util
 import math
 import sys
@@ -28,6 +29,7 @@ from . import __version__
 from .beam import Beam, lab_arm
 from .beamfile import BeamFileError, beam_to_toml, load_beam
 from .errors import PrecisionError
+from .trajectory import FreeMotionBlend, MinimalPolynomial, SmoothTransition
 from .io import (
     InputFileError,
     OutputExistsError,
@@ -165,6 +167,25 @@ def _count(text: str) -> int:
     return n
 
 
+def _rtol(text: str) -> float:
+    x = _finite(text)
+    if not 0.0 < x < 1.0:
+        raise argparse.ArgumentTypeError(f"must lie in (0, 1), got {text!r}")
+    return x
+
+
+#: ``--trajectory`` choices and the flat-output families they select.
+TRAJECTORIES = {
+    "auto": lambda: None,
+    "paper": lambda: MinimalPolynomial(),
+    "smooth": lambda: FreeMotionBlend(SmoothTransition(3.0)),
+}
+
+
+def _plan_options(args: argparse.Namespace) -> dict[str, Any]:
+    return {"trajectory": TRAJECTORIES[args.trajectory](), "rtol": args.rtol}
+
+
 # -- the parser ---------------------------------------------------------------------------
 
 
@@ -262,6 +283,20 @@ def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
     )
     p.add_argument("--force", action="store_true", help="replace DIR if it exists")
     p.add_argument(
+        "--trajectory",
+        choices=sorted(TRAJECTORIES),
+        default="auto",
+        help="flat-output family: 'paper' (the minimal polynomial of Theorem 2), 'smooth' "
+        "(free-motion blend with a smooth transition: lower peaks for many modes) or 'auto' "
+        "(paper for rest-to-rest, smooth otherwise; the default)",
+    )
+    p.add_argument(
+        "--rtol",
+        type=_rtol,
+        default=1e-9,
+        help="required verified terminal accuracy, relative (default 1e-9)",
+    )
+    p.add_argument(
         "--animate", action="store_true", help=f"also write {ANIMATION}, an animation of the beam"
     )
 
@@ -285,13 +320,22 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
     check_output_directory(out, args.force)
     model = HubBeam(beam, args.modes)
     label = f"planning and verifying ({args.modes} modes)"
-    maneuver = progress.run(0.05, label, rest_to_rest, model, math.radians(args.angle), args.time)
+    maneuver = progress.run(
+        0.05,
+        label,
+        functools.partial(rest_to_rest, **_plan_options(args)),
+        model,
+        math.radians(args.angle),
+        args.time,
+    )
     inputs = {
         "angle_deg": args.angle,
         "angle": math.radians(args.angle),
         "time": args.time,
         "modes": args.modes,
         "beam_file": args.beam,
+        "trajectory": args.trajectory,
+        "rtol": args.rtol,
     }
     headline = f"{beam.name}: slew by {args.angle:g} deg in {args.time:g} s, {args.modes} modes"
     return _finish("slew", maneuver, inputs, out, args, headline, progress)
@@ -311,7 +355,9 @@ def _steer(args: argparse.Namespace, progress: Progress) -> int:
     if not t1 > t0:
         raise UsageError(f"--t1 ({t1:g}) must be later than --t0 ({t0:g})")
     label = f"planning and verifying ({args.modes} modes)"
-    maneuver = progress.run(0.05, label, steer, model, x0, x1, t0, t1)
+    maneuver = progress.run(
+        0.05, label, functools.partial(steer, **_plan_options(args)), model, x0, x1, t0, t1
+    )
     inputs = {
         "from": args.start,
         "to": args.end,
@@ -319,6 +365,8 @@ def _steer(args: argparse.Namespace, progress: Progress) -> int:
         "t1": t1,
         "modes": args.modes,
         "beam_file": args.beam,
+        "trajectory": args.trajectory,
+        "rtol": args.rtol,
     }
     headline = (
         f"{beam.name}: steer {args.start} -> {args.end} on [{t0:g}, {t1:g}] s, {args.modes} modes"

@@ -467,12 +467,14 @@ def _family_name(family: object) -> str | None:
 
 def _family(name: str | None) -> object:
     """The flat-output family of ``hubbeam.trajectory`` called ``name`` (None: the default)."""
-    from . import trajectory
+    from .trajectory import family_from_name
 
-    for obj in vars(trajectory).values():
-        if isinstance(obj, type) and getattr(obj, "name", None) == name:
-            return obj()
-    return None
+    if name is None:
+        return None
+    try:
+        return family_from_name(name)
+    except ValueError:
+        return None
 
 
 def write_json(path: str | Path, document: Mapping[str, Any]) -> None:

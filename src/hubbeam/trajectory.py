@@ -32,6 +32,7 @@ __all__ = [
     "MinimalTransition",
     "Problem",
     "SmoothTransition",
+    "family_from_name",
     "free_motion",
 ]
 
@@ -296,6 +297,26 @@ class FreeMotionBlend:
         rigid = [flat.rigid_flat(be, sc, sr, derivative)]
         modal = {j: [flat.modal_flat(be, sc, j, s, derivative) * chat[j]] for j in active}
         return _series(be, problem, rigid, modal), True
+
+
+def family_from_name(name: str):
+    """The family whose ``name`` is ``name`` (the inverse of ``family.name``).
+
+    Examples
+    --------
+    >>> family_from_name("free-motion-blend(smooth(spread=2))")
+    FreeMotionBlend(transition=SmoothTransition(spread=2.0))
+    """
+    import re
+
+    if name == MinimalPolynomial.name:
+        return MinimalPolynomial()
+    if name == "free-motion-blend(minimal)":
+        return FreeMotionBlend(MinimalTransition())
+    match = re.fullmatch(r"free-motion-blend\(smooth\(spread=([0-9.eE+-]+)\)\)", str(name))
+    if match:
+        return FreeMotionBlend(SmoothTransition(float(match.group(1))))
+    raise ValueError(f"unknown trajectory family {name!r}")
 
 
 def default_family(problem: Problem):
