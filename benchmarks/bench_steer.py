@@ -145,7 +145,7 @@ def main() -> None:
         general_table([1, 5, 10])
         plan_time_ratios([15])
     else:
-        rest_table(list(range(1, 41)) + [100, 200], [1.0, 2.0, 5.0])
+        rest_table([*range(1, 41), 100, 200], [1.0, 2.0, 5.0])
         general_table(list(range(1, 41)))
         plan_time_ratios([15, 40])
     evaluation_time()

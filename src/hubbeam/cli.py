@@ -29,7 +29,6 @@ from . import __version__
 from .beam import Beam, lab_arm
 from .beamfile import BeamFileError, beam_to_toml, load_beam
 from .errors import PrecisionError
-from .trajectory import FreeMotionBlend, MinimalPolynomial, SmoothTransition
 from .io import (
     InputFileError,
     OutputExistsError,
@@ -43,6 +42,7 @@ from .io import (
     write_trajectory,
 )
 from .model import HubBeam
+from .trajectory import FreeMotionBlend, MinimalPolynomial, SmoothTransition
 
 __all__ = ["build_parser", "main"]
 
