@@ -114,7 +114,8 @@ def test_table_json_csv_figures(small, tmp_path):
     q = small.to_csv(tmp_path / "c.csv")
     rows = list(csv.DictReader(q.open()))
     assert [r["method"] for r in rows] == [r.method for r in small.rows]
-    assert float(rows[1]["peak_control"]) == pytest.approx(small.row("gramian").peak_control)
+    gram = [r["method"] for r in rows].index("gramian")
+    assert float(rows[gram]["peak_control"]) == pytest.approx(small.row("gramian").peak_control)
     figs = small.plot(tmp_path / "figs")
     assert len(figs) == 2
     for f in figs:

@@ -93,7 +93,16 @@ __all__ = [
 ]
 
 #: The methods of a comparison, in table order.
-METHODS = ("hubbeam", "gramian", "zv", "zvd", "zv-fit", "zvd-fit", "python-control")
+METHODS = (
+    "hubbeam",
+    "hubbeam-smooth",
+    "gramian",
+    "zv",
+    "zvd",
+    "zv-fit",
+    "zvd-fit",
+    "python-control",
+)
 
 _NAN = float("nan")
 
@@ -463,10 +472,14 @@ def _zero_outside(f, t0: float, t1: float):
     return v
 
 
-def _plan_hubbeam(model: HubBeam, angle: float, duration: float, t0: float) -> _Plan:
+def _plan_hubbeam(
+    model: HubBeam, angle: float, duration: float, t0: float, smooth: bool = False
+) -> _Plan:
     from .steer import rest_to_rest
+    from .trajectory import FreeMotionBlend, SmoothTransition
 
-    m = rest_to_rest(model, angle, duration, t0=t0)
+    family = FreeMotionBlend(SmoothTransition(3.0)) if smooth else None
+    m = rest_to_rest(model, angle, duration, t0=t0, trajectory=family)
     fam = getattr(m.trajectory, "name", type(m.trajectory).__name__)
     return _Plan(
         control=_zero_outside(m.control, m.t0, m.t1),
@@ -845,8 +858,10 @@ def compare(
         try:
             best = math.inf
             for _ in range(repeats):
-                if method == "hubbeam":
-                    plan = _plan_hubbeam(model, angle, duration, t0)
+                if method in ("hubbeam", "hubbeam-smooth"):
+                    plan = _plan_hubbeam(
+                        model, angle, duration, t0, smooth=method == "hubbeam-smooth"
+                    )
                 elif method == "gramian":
                     plan = _plan_gramian(model, x0, x1, t0, t1)
                 elif method in ("zv", "zvd", "zv-fit", "zvd-fit"):
