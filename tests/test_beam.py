@@ -554,3 +554,11 @@ def test_lab_arm():
     assert arm.modes(1).frequencies_hz[0] == pytest.approx(f1, rel=1e-9)
     assert 3.2 < f1 < 3.4
     assert arm.total_inertia == pytest.approx(0.1 + arm.rho * (1.04**3 - 0.04**3) / 3, rel=1e-15)
+
+
+def test_shapes_reject_positions_outside_the_beam():
+    beam = Beam(length=2.0, EI=1.0, rho=1.0)
+    with pytest.raises(ValueError, match="x must lie"):
+        beam.shapes(3, [0.0, 2.5])
+    with pytest.raises(ValueError, match="x"):
+        beam.shapes(3, [np.nan])

@@ -238,3 +238,15 @@ def test_torque_from_modal_data():
 def test_torque_needs_hub_inertia():
     with pytest.raises(ValueError, match="hub inertia"):
         HubBeam(BEAM, 2).torque(1.0, np.zeros(6))
+
+
+def test_to_statespace_angle_output_is_siso():
+    control = pytest.importorskip("control")
+    model = HubBeam(Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5), 2)
+    sys = model.to_statespace("angle")
+    assert sys.ninputs == 1 and sys.noutputs == 1
+    # its transfer function at s is e_theta (sI - A)^-1 b = 1/s^2 (the rigid mode alone)
+    s = 2.5j
+    assert complex(control.evalfr(sys, s)) == pytest.approx(1 / s**2)
+    with pytest.raises(ValueError, match="output"):
+        model.to_statespace("tip")

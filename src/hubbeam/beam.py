@@ -272,12 +272,16 @@ class Beam:
         """
         j = v.count("j", j)
         m = v.count("derivative", derivative, minimum=0, maximum=4)
+        xs = self._positions(x)
+        B = float(_roots(j)[-1])
+        return _shape(B, self.length, xs, m)
+
+    def _positions(self, x: object) -> np.ndarray:
         xs = v.finite_times("x", x)
         tol = 1e-12 * self.length
         if np.any(xs < -tol) or np.any(xs > self.length + tol):
             raise ValueError(f"x must lie in [0, length] = [0, {self.length}]")
-        B = float(_roots(j)[-1])
-        return _shape(B, self.length, xs, m)
+        return xs
 
     def modes(self, n: int) -> Modes:
         """All modal data of the first ``n`` modes, computed once."""
@@ -304,7 +308,7 @@ class Beam:
         """Shapes of modes ``1..n`` at ``x``: an array of shape ``(n,) + x.shape``."""
         n = v.count("n", n)
         m = v.count("derivative", derivative, minimum=0, maximum=4)
-        xs = v.finite_times("x", x)
+        xs = self._positions(x)
         B = _roots(n)
         return np.stack([_shape(b, self.length, xs, m) for b in B])
 

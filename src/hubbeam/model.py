@@ -192,14 +192,25 @@ class HubBeam:
         out[3::2] = self.b
         return out
 
-    def to_statespace(self):
-        """The model as a python-control ``StateSpace`` with the full state as output.
+    def to_statespace(self, output: str = "state"):
+        """The model as a python-control ``StateSpace``.
+
+        Parameters
+        ----------
+        output : {"state", "angle"}
+            ``"state"``: the full state is the output (``C = I``); ``"angle"``: the hub angle
+            alone (single input, single output, as python-control's ``canonical_form`` and
+            ``flatsys`` expect).
 
         Raises
         ------
         ImportError
             If python-control is not installed (``pip install "hubbeam[control]"``).
+        ValueError
+            For another ``output``.
         """
+        if output not in ("state", "angle"):
+            raise ValueError(f"output must be 'state' or 'angle', got {output!r}")
         try:
             import control
         except ImportError as exc:  # pragma: no cover - exercised only without the extra
@@ -207,6 +218,10 @@ class HubBeam:
                 "HubBeam.to_statespace needs python-control: pip install 'hubbeam[control]'"
             ) from exc
         n = self.n_states
+        if output == "angle":
+            c = np.zeros((1, n))
+            c[0, 0] = 1.0
+            return control.ss(self.A, self.B, c, np.zeros((1, 1)))
         return control.ss(self.A, self.B, np.eye(n), np.zeros((n, 1)))
 
     # -- state conversions ----------------------------------------------------------------
