@@ -416,3 +416,13 @@ def test_control_law_3_11_drives_the_model(n):
     for i in range(ns):
         rhs = sum((a[i, j] * x[j] for j in range(ns)), fmpq_poly([])) + bb[i, 0] * v
         assert x[i].derivative() == rhs
+
+
+def test_transform_refuses_to_flush_underflow_to_zero():
+    """At N = 50 (alpha = 1) some entries of Phi x underflow float64: say so, never return 0."""
+    from hubbeam.canonical import Float64RangeError
+
+    model = HubBeam(Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5), 50)
+    form = brunovsky(model)
+    with pytest.raises(Float64RangeError, match=r"underflows|overflows"):
+        form.transform(np.ones(model.n_states))

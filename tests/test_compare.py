@@ -163,3 +163,16 @@ def test_bad_input(kwargs, word):
     args.update(kwargs)
     with pytest.raises(ValueError, match=word):
         compare(**args)
+
+
+def test_cli_compare_never_overwrites_without_force(tmp_path, capsys):
+    args = ["--modes", "1", "--truth-modes", "4", "--errors", "3", "--time", "2", "--no-plot"]
+    out = ["--out", str(tmp_path)]
+    (tmp_path / "notes.txt").write_text("mine")
+    assert compare_main([*args, *out]) == 0
+    first = (tmp_path / "compare_N1.json").read_text()
+    assert compare_main([*args, *out]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (tmp_path / "compare_N1.json").read_text() == first
+    assert compare_main([*args, *out, "--force"]) == 0
+    assert (tmp_path / "notes.txt").read_text() == "mine"

@@ -416,3 +416,76 @@ def test_times_outside_the_interval_are_rejected():
 def test_public_api_is_exported():
     for name in ("steer", "rest_to_rest", "Maneuver", "simulate", "HubBeam", "Beam"):
         assert hasattr(hubbeam, name)
+
+
+class _Scaled:
+    """A deliberately wrong family: the paper's polynomial with its control 1% too large."""
+
+    name = "scaled"
+
+    def __init__(self):
+        self.inner = MinimalPolynomial()
+
+    def degree(self, n):
+        return self.inner.degree(n)
+
+    def control(self, be, problem):
+        s = self.inner.control(be, problem)
+        return type(s)(s.t0, s.t1, 1.01 * s.rigid, s.modal, s.omega)
+
+    def state(self, be, problem):
+        return self.inner.state(be, problem)
+
+    def flat_output(self, be, problem, k):
+        return self.inner.flat_output(be, problem, k)
+
+
+@pytest.mark.parametrize("theta0", [0.0, 1e8])
+def test_a_wrong_plan_is_refused_whatever_the_start_angle(theta0):
+    """The tolerance is relative to the motion, not to how far the hub had turned."""
+    model = HubBeam(BEAM, 3)
+    x0, x1 = model.state(theta0), model.state(theta0 + np.pi / 2)
+    with pytest.raises(PrecisionError):
+        steer(model, x0, x1, 0.0, 2.0, trajectory=_Scaled())
+    good = steer(model, x0, x1, 0.0, 2.0)
+    assert good.verification.terminal_error <= 1e-9
+    t = np.linspace(0.0, 2.0, 5)
+    assert good.state(t)[0, 0] == pytest.approx(theta0, abs=1e-12) and good.state(t)[
+        0, -1
+    ] == pytest.approx(x1[0])
+    assert good.flat_output(np.array([0.0]))[0] == pytest.approx(theta0, abs=1e-9)
+    shifted = steer(
+        model,
+        x0 - x0[0] * np.eye(model.n_states)[0],
+        x1 - x0[0] * np.eye(model.n_states)[0],
+        0.0,
+        2.0,
+    )
+    np.testing.assert_allclose(
+        good.control(t), shifted.control(t), rtol=0, atol=1e-12 * good.peak_control
+    )
+
+
+def test_huge_boundary_data_are_refused():
+    model = HubBeam(BEAM, 2)
+    x1 = model.state(1e200)
+    with pytest.raises(ValueError, match="too large"):
+        steer(model, np.zeros(6), x1, 0.0, 1.0)
+
+
+def test_maneuver_does_not_alias_the_callers_arrays():
+    model = HubBeam(BEAM, 2)
+    x0 = vibrating_start(model)
+    x1 = model.state(1.0)
+    m = steer(model, x0, x1, 0.0, 2.0)
+    before = m.state(np.array([0.0]))[:, 0].copy()
+    x0[:] = 0.0
+    np.testing.assert_array_equal(m.state(np.array([0.0]))[:, 0], before)
+    assert not m.x0.flags.writeable
+
+
+def test_precision_by_its_reported_name():
+    model = HubBeam(BEAM, 2)
+    a = rest_to_rest(model, 1.0, 1.0, precision=256)
+    b = rest_to_rest(model, 1.0, 1.0, precision=a.precision)
+    assert a.precision == b.precision == "arb256"

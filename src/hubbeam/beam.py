@@ -152,6 +152,11 @@ class Beam:
             object.__setattr__(
                 self, "hub_inertia", v.positive_float("hub_inertia", self.hub_inertia)
             )
+        if not math.isfinite(self.rho * self.second_moment):
+            raise ValueError(
+                f"length={self.length!r} and offset={self.offset!r} give a beam inertia "
+                "outside float64; use SI units of ordinary size"
+            )
         if not isinstance(self.name, str) or not self.name.strip():
             raise ValueError(f"name must be a non-empty string, got {self.name!r}")
 
@@ -215,7 +220,7 @@ class Beam:
     def second_moment(self) -> float:
         """``int_0^l (x + d)^2 dx`` [m^3]; by Parseval, the limit of ``sum_j b_j^2``."""
         d, l = self.offset, self.length
-        return ((l + d) ** 3 - d**3) / 3.0
+        return l * (l * l / 3.0 + l * d + d * d)  # ((l + d)^3 - d^3) / 3 without cancellation
 
     @property
     def total_inertia(self) -> float | None:
@@ -292,13 +297,24 @@ class Beam:
         r = _r_factor(B)
         sigma = 1.0 - r * np.exp(-B)
         tip = np.array([_shape(b, l, np.array([l]), 0)[0] for b in B])
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            omega = self.wave_speed * k**2
+            coupling = self._coupling(B)
+        if not (
+            np.all(np.isfinite(omega)) and np.all(omega > 0) and np.all(np.isfinite(coupling))
+        ):
+            raise ValueError(
+                f"the parameters of this beam (length={self.length!r}, EI={self.EI!r}, "
+                f"rho={self.rho!r}) give frequencies or couplings outside float64 for {n} "
+                "modes; use SI units of ordinary size"
+            )
         return Modes(
             beam=self,
             roots=B,
             wavenumbers=k,
             eigenvalues=k**4,
-            frequencies=self.wave_speed * k**2,
-            coupling=self._coupling(B),
+            frequencies=omega,
+            coupling=coupling,
             sigma=sigma,
             tip=tip,
             root_curvature=2.0 * k**2 / math.sqrt(l),

@@ -643,14 +643,25 @@ class BrunovskyForm:
 
 
 def _mid_float(x: Scalar, what: str) -> float:
-    """The (midpoint) value as a float; only overflow is an error (tiny values round)."""
+    """The (midpoint) value as a float; overflow and underflow of a nonzero value are errors.
+
+    A nonzero value flushed to zero (or to a subnormal) would silently break round trips
+    such as ``inverse_transform(transform(x))``.
+    """
     q = _exact(x)
+    if q == 0:
+        return 0.0
     try:
         f = float(Fraction(int(q.p), int(q.q)))
     except OverflowError:
         f = math.inf
     if math.isinf(f):
         raise Float64RangeError(f"{what} = {_fmt(x)} overflows float64")
+    if abs(f) < _FLOAT_TINY:
+        raise Float64RangeError(
+            f"{what} = {_fmt(x)} underflows float64 (min normal 2.2e-308); use the exact "
+            "or multiprecision form (Phi rows), or rescale c0"
+        )
     return f
 
 

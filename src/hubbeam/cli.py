@@ -287,8 +287,9 @@ def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
         choices=sorted(TRAJECTORIES),
         default="auto",
         help="flat-output family: 'paper' (the minimal polynomial of Theorem 2), 'smooth' "
-        "(free-motion blend with a smooth transition: lower peaks for many modes) or 'auto' "
-        "(paper for rest-to-rest, smooth otherwise; the default)",
+        "(free-motion blend with SmoothTransition(3): lower peaks for many modes) or 'auto' "
+        "(the library's default: paper for rest-to-rest, the blend with SmoothTransition(2) "
+        "otherwise)",
     )
     p.add_argument(
         "--rtol",

@@ -66,6 +66,7 @@ import itertools
 import json
 import math
 import os
+import sys
 import tempfile
 import time
 import warnings
@@ -910,7 +911,14 @@ def add_compare_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("--beam", default=None, help="beam TOML file (default: the lab arm)")
     p.add_argument("--angle", type=float, default=90.0, help="slew angle [deg] (default 90)")
-    p.add_argument("--duration", type=float, default=2.0, help="duration [s] (default 2)")
+    p.add_argument(
+        "--time",
+        "--duration",
+        dest="duration",
+        type=float,
+        default=2.0,
+        help="duration [s] (default 2)",
+    )
     p.add_argument("-n", "--modes", type=int, default=3, help="planned modes N (default 3)")
     p.add_argument("--truth-modes", type=int, default=60, help="truth modes M (default 60)")
     p.add_argument(
@@ -920,6 +928,9 @@ def add_compare_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
     p.add_argument("-o", "--out", default=None, help="directory for JSON, CSV and figures")
     p.add_argument("--no-plot", action="store_true", help="skip the figures")
+    p.add_argument(
+        "--force", action="store_true", help="replace earlier compare_N<N>.* files in --out"
+    )
     p.set_defaults(func=run_compare)
     return p
 
@@ -938,6 +949,14 @@ def run_compare(args: argparse.Namespace, progress=None) -> int:
         beam = load_beam(args.beam)
     if args.errors < 1:
         raise ValueError(f"--errors must be >= 1, got {args.errors}")
+    if args.out is not None and not getattr(args, "force", False):
+        old = sorted(Path(args.out).glob(f"compare_N{args.modes}.*")) + sorted(
+            Path(args.out).glob(f"compare_*_N{args.modes}.png")
+        )
+        if old:
+            raise ValueError(
+                f"{old[0]} exists; use --force to replace the earlier comparison files"
+            )
     errors = np.linspace(-0.1, 0.1, args.errors) if args.errors > 1 else np.zeros(1)
     result = compare(
         beam,
@@ -974,5 +993,5 @@ def compare_main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.func(args)
     except ValueError as exc:
-        print(f"hubbeam compare: error: {exc}")
+        print(f"hubbeam compare: error: {exc}", file=sys.stderr)
         return 2

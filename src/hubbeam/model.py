@@ -29,8 +29,14 @@ def check_modal_data(omega: object, b: object) -> tuple[np.ndarray, np.ndarray]:
         For mismatched lengths, non-finite values, non-positive or repeated frequencies,
         or zero couplings, naming the offending modes (1-based).
     """
-    w = np.atleast_1d(np.asarray(omega, dtype=float))
-    c = np.atleast_1d(np.asarray(b, dtype=float))
+    arrays = []
+    for name, value in (("omega", omega), ("b", b)):
+        try:
+            arr = np.array(value, dtype=float, copy=True, ndmin=1)
+        except (TypeError, ValueError) as exc:
+            raise UncontrollableError(f"{name} must be an array of real numbers: {exc}") from None
+        arrays.append(arr)
+    w, c = arrays
     if w.ndim != 1 or c.ndim != 1:
         raise UncontrollableError("omega and b must be one-dimensional")
     if w.shape != c.shape:
@@ -56,6 +62,20 @@ def check_modal_data(omega: object, b: object) -> tuple[np.ndarray, np.ndarray]:
     if bad:
         raise UncontrollableError(
             f"b_j = 0 for modes {list(bad)}: the input does not reach them", bad
+        )
+    with np.errstate(over="ignore", under="ignore"):
+        w2 = w * w
+    bad = tuple(int(i) + 1 for i in np.flatnonzero(~np.isfinite(w2) | (w2 < 1e-290)))
+    if bad:
+        raise UncontrollableError(
+            f"omega is out of the range float64 can square for modes {list(bad)} "
+            "(use units in which 1e-145 < omega < 1e154)",
+            bad,
+        )
+    if w.max() / w.min() > 1e12:
+        raise UncontrollableError(
+            f"the frequencies span {w.max() / w.min():.1e}: more than 1e12 between the "
+            "slowest and the fastest mode cannot be integrated or steered in float64 time"
         )
     order = np.argsort(w, kind="stable")
     ws = w[order]

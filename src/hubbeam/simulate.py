@@ -348,14 +348,14 @@ def _panel_width(model: HubBeam, span: float, n: int, panels: int | None) -> flo
 def _panel_counts(grid: np.ndarray, h_target: float) -> np.ndarray:
     """Panels per interval of ``grid``: at least one, width at most ~``h_target``."""
     d = np.diff(grid)
-    counts = np.maximum(1, np.ceil(d / h_target * (1.0 - 1e-12))).astype(np.int64)
-    total = int(counts.sum())
-    if total > MAX_PANELS:
+    wanted = np.maximum(1.0, np.ceil(d / h_target * (1.0 - 1e-12)))
+    total = float(np.sum(wanted))  # compared as a float: the count may not fit an int64
+    if not total <= MAX_PANELS:
         raise ValueError(
-            f"the simulation needs {total} panels (more than {MAX_PANELS}): shorten t_span, "
+            f"the simulation needs {total:.3g} panels (more than {MAX_PANELS}): shorten t_span, "
             "use fewer modes, or pass a smaller panels="
         )
-    return counts
+    return wanted.astype(np.int64)
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from . import _validate as val
 from .errors import PrecisionError
 from .flat import ModalSeries
 from .model import HubBeam
-from .precision import ArbBackend, Float64Backend, InsufficientPrecision
+from .precision import ArbBackend, Float64Backend, InsufficientPrecision, make_backend
 from .trajectory import Problem, default_family, free_motion
 
 __all__ = ["Maneuver", "Verification", "rest_to_rest", "steer"]
@@ -42,7 +42,8 @@ class Verification:
     absolute_error : float
         ``|x(t1) - x1|`` (2-norm, normalized state).
     scale : float
-        ``max(|x0|, |x1|, 1e-300)``: the size of the boundary data.
+        ``max(|x0 - theta0 e|, |x1 - theta0 e|)``: the size of the boundary data, with the
+        start angle ``theta0`` taken off both (the model does not see the absolute angle).
     simulator_error : float
         The simulator's own error estimate on ``x(t1)`` (absolute).
     precision : str
@@ -126,7 +127,7 @@ class Maneuver:
 
     @cached_property
     def _state_series(self) -> tuple[ModalSeries, bool]:
-        return _state(self._precision, self.trajectory, self._problem)
+        return _in_backend(self._precision, self.trajectory, self._problem, "state")
 
     def state(self, t: object) -> np.ndarray:
         """Planned state, shape ``(n_states,) + t.shape``, from the flat parametrization."""
@@ -134,7 +135,8 @@ class Maneuver:
         series, free = self._state_series
         x = series(tt)
         if free:
-            x = x + free_motion(self.model.omega, self.x0, self.t0, tt)
+            x = x + free_motion(self.model.omega, self._problem.x0, self.t0, tt)
+        x[0] += self.x0[0]  # the plan is made for the angle measured from theta(t0)
         return x
 
     def flat_output(self, t: object, derivative: int = 0) -> np.ndarray:
@@ -151,7 +153,7 @@ class Maneuver:
         y = series(tt)[0]
         if free:
             y = y + _free_flat(self._problem, tt, k)
-        return y
+        return y + self.x0[0] if k == 0 else y
 
     def torque(self, t: object) -> np.ndarray:
         """Hub torque [N m] realizing the plan (needs the hub inertia)."""
@@ -201,12 +203,9 @@ def _refined_peak(f, grid: np.ndarray) -> float:
 
 def _free_flat(problem: Problem, t: np.ndarray, k: int) -> np.ndarray:
     """k-th derivative of the flat output of the free motion from ``x0``."""
-    from .trajectory import _chat
+    from .flat import flat_coefficients
 
-    be = Float64Backend(1)
-    from .flat import scalars
-
-    chat = np.array(_chat(be, scalars(be, problem.omega, problem.b, problem.T)))
+    chat = flat_coefficients(problem.omega, problem.b)
     x0, w = problem.x0, problem.omega
     dt = t - problem.t0
     rigid = {0: x0[0] + x0[1] * dt, 1: np.full_like(dt, x0[1])}.get(k, np.zeros_like(dt))
@@ -229,24 +228,33 @@ def _fine_rule(model: HubBeam, t0: float, t1: float, degree: int):
     return nodes, weights
 
 
-def _make(precision, degree: int):
-    return Float64Backend(degree) if precision == "float64" else ArbBackend(int(precision), degree)
-
-
-def _plan_series(precision, family, problem: Problem) -> ModalSeries:
-    be = _make(precision, family.degree(problem.n_modes))
+def _in_backend(precision, family, problem: Problem, method: str):
+    """``family.<method>(backend, problem)`` in the backend of ``precision``."""
+    be = make_backend(precision, family.degree(problem.n_modes))
     if isinstance(be, ArbBackend):
         with be:
-            return family.control(be, problem)
-    return family.control(be, problem)
+            return getattr(family, method)(be, problem)
+    return getattr(family, method)(be, problem)
 
 
-def _state(precision, family, problem: Problem):
-    be = _make(precision, family.degree(problem.n_modes))
-    if isinstance(be, ArbBackend):
-        with be:
-            return family.state(be, problem)
-    return family.state(be, problem)
+def _norm(x: np.ndarray) -> float:
+    """2-norm without overflow for entries up to the float64 limit."""
+    big = float(np.max(np.abs(x))) if x.size else 0.0
+    if big == 0.0 or not np.isfinite(big):
+        return big
+    return big * float(np.linalg.norm(x / big))
+
+
+def _simulate_verified(model, control, x0, t0, t1, tolerance: float):
+    """Simulate; refine the panels until the simulator's estimate is below ``tolerance``."""
+    from .simulate import simulate
+
+    sim = simulate(model, control, x0, (t0, t1))
+    for _ in range(2):
+        if not sim.error_estimate > tolerance:
+            break
+        sim = simulate(model, control, x0, (t0, t1), panels=min(4 * sim.panels, 10**7))
+    return sim
 
 
 def _check_rtol(rtol: object) -> float:
@@ -269,12 +277,14 @@ def _precisions(precision: object, n_modes: int, degree: int) -> list:
         return ["float64"]
     if precision in ("multiprecision", "arb"):
         return _precisions("auto", 10**9, degree)
+    if isinstance(precision, str) and precision.startswith("arb") and precision[3:].isdigit():
+        return _precisions(int(precision[3:]), n_modes, degree)
     if isinstance(precision, int | np.integer) and not isinstance(precision, bool):
         if not 53 <= int(precision) <= 1 << 20:
             raise ValueError(f"precision in bits must lie in [53, 2**20], got {precision}")
         return [int(precision)]
     raise ValueError(
-        f"precision must be 'auto', 'float64', 'multiprecision' or a number of bits, "
+        f"precision must be 'auto', 'float64', 'multiprecision', 'arbNNN' or a number of bits, "
         f"got {precision!r}"
     )
 
@@ -302,8 +312,9 @@ def steer(
     t0, t1 : float
         Start and end times, ``t1 > t0``.
     rtol : float, optional
-        Required terminal accuracy, relative to ``max(|x0|, |x1|)``, verified by an
-        independent simulation. In ``(0, 1)``; default 1e-9.
+        Required terminal accuracy, relative to ``max(|x0|, |x1|)`` with the start angle
+        taken off both states, verified by an independent simulation. In ``(0, 1)``;
+        default 1e-9.
     precision : {"auto", "float64", "multiprecision"} or int, optional
         Working precision of the plan: ``"auto"`` tries float64 and then ball arithmetic
         with more and more bits until the verified error meets ``rtol``; an int forces that
@@ -329,8 +340,10 @@ def steer(
     start = time.perf_counter()
     if not isinstance(model, HubBeam):
         raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
-    xa = model.check_state(x0, "x0")
-    xb = model.check_state(x1, "x1")
+    xa = model.check_state(x0, "x0").copy()
+    xb = model.check_state(x1, "x1").copy()
+    xa.setflags(write=False)
+    xb.setflags(write=False)
     ta = val.real_float("t0", t0)
     tb = val.real_float("t1", t1)
     if not tb > ta:
@@ -338,32 +351,41 @@ def steer(
     if (tb - ta) <= 1e-12 * max(abs(ta), abs(tb)):
         raise ValueError("t1 - t0 is too small to be resolved in float64")
     rtol = _check_rtol(rtol)
-    problem = Problem(model.omega, model.b, xa, xb, ta, tb)
+    # (2.1) does not see the absolute angle: plan and verify from theta(t0) = 0, so that
+    # neither the arithmetic nor the tolerance depends on how far the hub has turned before.
+    pa, pb = xa.copy(), xb.copy()
+    pa[0], pb[0] = 0.0, xb[0] - xa[0]
+    if not np.isfinite(pb[0]):
+        raise ValueError("x1[0] - x0[0] (the hub angle to travel) is not finite")
+    problem = Problem(model.omega, model.b, pa, pb, ta, tb)
     family = default_family(problem) if trajectory is None else trajectory
-    for attr in ("degree", "control", "state", "name"):
+    for attr in ("degree", "control", "state", "flat_output", "name"):
         if not hasattr(family, attr):
             raise TypeError(f"trajectory must provide {attr!r}; got {family!r}")
     degree = family.degree(problem.n_modes)
-    scale = max(float(np.linalg.norm(xa)), float(np.linalg.norm(xb)), 1e-300)
-
-    from .simulate import simulate
+    scale = max(_norm(pa), _norm(pb))
+    if not np.isfinite(scale) or scale > 1e150:
+        raise ValueError("x0 and x1 are too large to be steered in float64 (|x| > 1e150)")
+    scale = max(scale, np.finfo(float).tiny)
 
     attempts: list[tuple[str, float]] = []
     best = None
     for prec in _precisions(precision, problem.n_modes, degree):
         label = "float64" if prec == "float64" else f"arb{prec}"
         try:
-            series = _plan_series(prec, family, problem)
+            series = _in_backend(prec, family, problem, "control")
         except InsufficientPrecision:
             attempts.append((label, float("inf")))
             continue
-        control = _first(series)
-        sim = simulate(model, control, xa, (ta, tb))
-        err = float(np.linalg.norm(sim.x_final - xb))
-        rel = err / scale
+        sim = _simulate_verified(model, _first(series), pa, ta, tb, 0.1 * rtol * scale)
+        err = _norm(sim.x_final - pb)
+        rel = err / scale if np.isfinite(err) else float("inf")
+        sim_err = float(sim.error_estimate)
+        if not sim_err <= rtol * scale:  # the check itself would not mean anything
+            rel = max(rel, sim_err / scale) if np.isfinite(sim_err) else float("inf")
         attempts.append((label, rel))
         if best is None or rel < best[0]:
-            best = (rel, err, prec, label, series, float(sim.error_estimate))
+            best = (rel, err, prec, label, series, sim_err)
         if rel <= rtol:
             break
         previous = [e for p, e in attempts[:-1] if p != "float64" and np.isfinite(e)]
@@ -377,12 +399,18 @@ def steer(
             rtol,
         )
     rel, err, prec, label, series, sim_err = best
-    if rel > rtol:
+    if not rel <= rtol:
+        hint = ""
+        if abs(ta) > 1e6 * (tb - ta):
+            hint = (
+                f" The start time t0={ta:g} is large against the duration: float64 resolves "
+                "absolute times only to about 1e-16 |t0|; measure time from a nearer origin."
+            )
         raise PrecisionError(
             f"the verified terminal error {rel:.2e} (relative, best at {label}) does not meet "
             f"rtol={rtol:.1e}; tried {', '.join(f'{p}: {e:.1e}' for p, e in attempts)}. "
             "Use fewer modes, a longer maneuver, or a looser rtol (the simulator that "
-            f"verifies the plan is itself accurate to about {sim_err / scale:.0e}).",
+            f"verifies the plan is itself accurate to about {sim_err / scale:.0e}).{hint}",
             rel,
             rtol,
         )
