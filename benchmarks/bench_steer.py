@@ -97,15 +97,16 @@ def plan_time_ratios(ns, T: float = 2.0) -> None:
     )
     print("|---|---|---|---|---|---|---|")
     from hubbeam.precision import Float64Backend
-    from hubbeam.trajectory import FreeMotionBlend, MinimalPolynomial, Problem
+    from hubbeam.trajectory import Problem, default_family
 
     for n in ns:
         model = HubBeam(BEAM, n)
-        for name, x0, x1, fam in (
-            ("rest-to-rest", model.state(0.0), model.state(1.0), MinimalPolynomial()),
-            ("vibrating", vibrating(model), model.state(1.0), FreeMotionBlend()),
+        for name, x0, x1 in (
+            ("rest-to-rest", model.state(0.0), model.state(1.0)),
+            ("vibrating", vibrating(model), model.state(1.0)),
         ):
             problem = Problem(model.omega, model.b, x0, x1, 0.0, T)
+            fam = default_family(problem)  # what steer uses
             be = Float64Backend(fam.degree(n))
             _, plan = timed(lambda fam=fam, be=be, problem=problem: fam.control(be, problem), 5)
             _, full = timed(
@@ -124,16 +125,20 @@ def plan_time_ratios(ns, T: float = 2.0) -> None:
 
 def evaluation_time() -> None:
     model = HubBeam(BEAM, 20)
-    m = rest_to_rest(model, 1.0, 1.0)
     t = np.linspace(0.0, 1.0, 1000)
-    m.control(t)
-    _, dt = timed(lambda: m.control(t), 50)
-    g = minimum_energy(model, model.state(0.0), model.state(1.0), 0.0, 1.0)
-    _, dg = timed(lambda: g.control(t), 50)
-    print(
-        f"\nEvaluating v at 1000 points, N = 20: {dt * 1e3:.3f} ms "
-        f"(the Gramian control, a sum of sinusoids: {dg * 1e3:.3f} ms; ratio {dt / dg:.2f})"
-    )
+    print("\n## Evaluating v at 1000 points, N = 20\n")
+    print("| data | hubbeam [ms] | Gramian control (sum of sinusoids) [ms] | ratio |")
+    print("|---|---|---|---|")
+    for name, x0, x1 in (
+        ("rest-to-rest", model.state(0.0), model.state(1.0)),
+        ("vibrating start", vibrating(model), model.state(1.0)),
+    ):
+        m = steer(model, x0, x1, 0.0, 1.0)
+        m.control(t)
+        _, dt = timed(lambda m=m: m.control(t), 50)
+        g = minimum_energy(model, x0, x1, 0.0, 1.0)
+        _, dg = timed(lambda g=g: g.control(t), 50)
+        print(f"| {name} | {dt * 1e3:.3f} | {dg * 1e3:.3f} | {dt / dg:.2f} |")
 
 
 def main() -> None:

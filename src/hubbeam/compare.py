@@ -67,7 +67,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -80,6 +79,7 @@ from . import _validate as val
 from .beam import Beam, lab_arm
 from .errors import UncontrollableError
 from .gramian import minimum_energy
+from .io import atomic_path, atomic_write_text
 from .model import HubBeam
 from .shaping import PROFILES, shaped_rest_to_rest
 from .simulate import simulate
@@ -417,33 +417,16 @@ def _jsonable(obj):
 
 
 def _atomic_write(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to a temporary file in the same directory, then ``os.replace`` it."""
+    """Write ``text`` atomically (creating the directory), via :mod:`hubbeam.io`."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write_text(p, text)
     return p
 
 
 def _atomic_figure(fig, path: Path) -> Path:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")
     return path
 
 
