@@ -12,6 +12,7 @@ from .canonical import BrunovskyForm, brunovsky
 from .errors import PrecisionError, UncontrollableError
 from .model import HubBeam
 from .simulate import Simulation, simulate
+from .spillover import Spillover, spillover
 from .steer import Maneuver, Verification, rest_to_rest, steer
 from .trajectory import FreeMotionBlend, MinimalPolynomial, MinimalTransition, SmoothTransition
 
@@ -28,12 +29,14 @@ __all__ = [
     "PrecisionError",
     "Simulation",
     "SmoothTransition",
+    "Spillover",
     "UncontrollableError",
     "Verification",
     "brunovsky",
     "lab_arm",
     "rest_to_rest",
     "simulate",
+    "spillover",
     "steer",
 ]
 __version__ = "0.1.0"

@@ -480,6 +480,7 @@ def summary(doc: dict[str, Any], headline: str, out: Path) -> str:
     figs = [*doc["files"]["figures"].values()]
     if doc["files"]["animation"]:
         figs.append(doc["files"]["animation"])
+    spill_label = f"left in modes {len(hz) + 1}-{r['spillover']['truth_modes']}"
     lines = [
         headline,
         f"  modal frequencies     {freqs} Hz",
@@ -490,6 +491,8 @@ def summary(doc: dict[str, Any], headline: str, out: Path) -> str:
         f"  terminal error        {ver['terminal_error']:.2e} relative, verified by simulation "
         f"(rtol {ver['rtol']:.0e})",
         f"  precision             {ver['precision']}",
+        f"  {spill_label:<22}tip {r['spillover']['tip_amplitude']:.2e} m, "
+        f"{r['spillover']['energy_unmodelled']:.2e} J (unmodelled modes, simulated)",
         f"  wrote {out}/: maneuver.json trajectory.csv beam.toml {' '.join(figs)}",
     ]
     return "\n".join(lines)

@@ -368,9 +368,29 @@ def _modal_document(model: HubBeam) -> dict[str, Any]:
     }
 
 
+def spillover_truth_modes(n_modes: int) -> int:
+    """Modes of the truth model used for the spillover report: ``max(60, N + 20)``."""
+    return max(60, n_modes + 20)
+
+
+def spillover_document(maneuver: Any) -> dict[str, Any]:
+    """The ``spillover`` block: vibration left in a truth model with more modes."""
+    from .spillover import spillover
+
+    sp = spillover(maneuver, spillover_truth_modes(maneuver.model.n_modes))
+    return {
+        "truth_modes": sp.truth_modes,
+        "energy": sp.energy,
+        "energy_unmodelled": sp.energy_unmodelled,
+        "tip_amplitude": sp.tip_amplitude,
+        "root_moment_amplitude": sp.root_moment_amplitude,
+    }
+
+
 def results_document(maneuver: Any, samples: Samples) -> dict[str, Any]:
     """The ``results`` block: peaks (over the samples of ``trajectory.csv``) and energies."""
     return {
+        "spillover": spillover_document(maneuver),
         "peak_control": float(maneuver.peak_control),
         "control_energy": float(maneuver.control_energy),
         "peak_torque": float(np.max(np.abs(samples.torque))),

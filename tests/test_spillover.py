@@ -1,0 +1,62 @@
+"""Spillover: the vibration a plan for N modes leaves in the modes it did not model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from hubbeam import Beam, HubBeam, rest_to_rest, steer
+from hubbeam.spillover import spillover
+
+BEAM = Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5, hub_inertia=0.3)
+
+
+def test_residual_falls_fast_with_the_planned_modes():
+    """Planning more modes leaves less in the rest: the residual energy falls by orders of
+    magnitude per mode added (the transition is smooth and the spectrum grows like j^2)."""
+    energies = []
+    for n in (1, 2, 3, 4):
+        m = rest_to_rest(HubBeam(BEAM, n), 1.0, 5.0)
+        sp = spillover(m, truth_modes=30)
+        assert sp.terminal_error_planned <= 1e-12
+        assert sp.energy == pytest.approx(sp.energy_unmodelled, rel=1e-6, abs=1e-28)
+        energies.append(sp.energy_unmodelled)
+    ratios = np.array(energies[1:]) / np.array(energies[:-1])
+    assert np.all(ratios < 1e-2), energies
+
+
+def test_single_unmodelled_mode_against_direct_integration():
+    """Truth = 2 modes, plan = 1: mode 2's state at t1 from DOP853 on its own equation."""
+    m = rest_to_rest(HubBeam(BEAM, 1), 1.0, 2.0)
+    sp = spillover(m, truth_modes=2)
+    truth = HubBeam(BEAM, 2)
+    w, b = truth.omega[1], truth.b[1]
+
+    def rhs(t, y):
+        return [w * y[1], -w * y[0] + b * float(m.control(np.array([t]))[0])]
+
+    sol = solve_ivp(rhs, (0.0, 2.0), [0.0, 0.0], method="DOP853", rtol=1e-12, atol=1e-14)
+    xi, eta = sol.y[:, -1]
+    assert sp.amplitudes[1] == pytest.approx(np.hypot(xi, eta) / w, rel=1e-7)
+    assert sp.energy_unmodelled == pytest.approx(0.5 * (xi**2 + eta**2), rel=1e-6)
+    tip = abs(truth.modes.tip[1]) * np.hypot(xi, eta) / w
+    assert sp.tip_amplitude == pytest.approx(tip, rel=1e-6)
+
+
+def test_vibrating_start_is_embedded_with_unmodelled_modes_at_rest():
+    model = HubBeam(BEAM, 3)
+    x0 = model.state(0.0, 0.0, [1e-3, 0.0, 0.0], [0.0, 0.0, 0.0])
+    m = steer(model, x0, model.state(1.0), 0.0, 3.0)
+    sp = spillover(m, truth_modes=10)
+    assert sp.terminal_error_planned <= 1e-10
+    assert sp.energy_unmodelled > 0
+
+
+def test_bad_arguments():
+    m = rest_to_rest(HubBeam(BEAM, 3), 1.0, 2.0)
+    with pytest.raises(ValueError, match="truth_modes"):
+        spillover(m, truth_modes=3)
+    modal = HubBeam.from_modal([3.0, 20.0], [-0.5, -0.1])
+    with pytest.raises(ValueError, match="Beam"):
+        spillover(rest_to_rest(modal, 1.0, 2.0))
