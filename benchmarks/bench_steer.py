@@ -101,6 +101,7 @@ def plan_time_ratios(ns, T: float = 2.0) -> None:
 
     for n in ns:
         model = HubBeam(BEAM, n)
+        _, gram = timed(lambda model=model: gramian_van_loan(model, T), 20)  # once per N
         for name, x0, x1 in (
             ("rest-to-rest", model.state(0.0), model.state(1.0)),
             ("vibrating", vibrating(model), model.state(1.0)),
@@ -115,7 +116,6 @@ def plan_time_ratios(ns, T: float = 2.0) -> None:
                 ),
                 3,
             )
-            _, gram = timed(lambda model=model: gramian_van_loan(model, T), 5)
             print(
                 f"| {n} | {name} | {plan * 1e3:.2f} | {full * 1e3:.1f} | {gram * 1e3:.2f} | "
                 f"{plan / gram:.2f} | {full / gram:.2f} |",
@@ -144,8 +144,11 @@ def evaluation_time() -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="a few sizes only")
+    parser.add_argument("--timing", action="store_true", help="only the timing tables")
     args = parser.parse_args()
-    if args.quick:
+    if args.timing:
+        plan_time_ratios([15, 40])
+    elif args.quick:
         rest_table([1, 5, 10, 20], [1.0])
         general_table([1, 5, 10])
         plan_time_ratios([15])
