@@ -11,6 +11,7 @@ from .bernstein import Bernstein
 from .canonical import BrunovskyForm, brunovsky
 from .errors import PrecisionError, UncontrollableError
 from .model import HubBeam
+from .nonlinear import NonlinearMiss, nonlinear_miss, simulate_nonlinear
 from .simulate import Simulation, simulate
 from .spillover import Spillover, spillover
 from .steer import Maneuver, Verification, rest_to_rest, steer
@@ -26,6 +27,7 @@ __all__ = [
     "MinimalPolynomial",
     "MinimalTransition",
     "Modes",
+    "NonlinearMiss",
     "PrecisionError",
     "Simulation",
     "SmoothTransition",
@@ -34,8 +36,10 @@ __all__ = [
     "Verification",
     "brunovsky",
     "lab_arm",
+    "nonlinear_miss",
     "rest_to_rest",
     "simulate",
+    "simulate_nonlinear",
     "spillover",
     "steer",
 ]
