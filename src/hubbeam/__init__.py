@@ -10,6 +10,7 @@ from .beam import Beam, Modes, lab_arm
 from .bernstein import Bernstein
 from .canonical import BrunovskyForm, brunovsky
 from .errors import PrecisionError, UncontrollableError
+from .limits import fastest_slew
 from .model import HubBeam
 from .nonlinear import NonlinearMiss, nonlinear_miss, simulate_nonlinear
 from .simulate import Simulation, simulate
@@ -35,6 +36,7 @@ __all__ = [
     "UncontrollableError",
     "Verification",
     "brunovsky",
+    "fastest_slew",
     "lab_arm",
     "nonlinear_miss",
     "rest_to_rest",

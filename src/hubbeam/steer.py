@@ -179,6 +179,27 @@ class Maneuver:
         grid = np.concatenate([[self.t0], nodes, [self.t1]])
         return _refined_peak(lambda t: np.abs(self._control(t)[0]), grid)
 
+    def _peak_of(self, f) -> float:
+        nodes, _ = self._quadrature
+        step = max(1, nodes.size // 20000)  # the state is costlier than the control
+        grid = np.concatenate([[self.t0], nodes[::step], [self.t1]])
+        return _refined_peak(lambda t: np.abs(f(t)), grid)
+
+    @cached_property
+    def peak_torque(self) -> float:
+        """``max |tau(t)|`` [N m] (needs the hub inertia)."""
+        return self._peak_of(self.torque)
+
+    @cached_property
+    def peak_root_moment(self) -> float:
+        """``max |EI w_xx(0, t)|`` [N m] along the plan (needs mode shapes)."""
+        return self._peak_of(self.root_moment)
+
+    @cached_property
+    def peak_tip_deflection(self) -> float:
+        """``max |w(l, t)|`` [m] along the plan (needs mode shapes)."""
+        return self._peak_of(self.tip_deflection)
+
     @cached_property
     def control_energy(self) -> float:
         """``int_{t0}^{t1} v(t)^2 dt`` [rad^2/s^3]."""

@@ -1,0 +1,71 @@
+"""Torque and stress limits: the fastest verified slew within them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hubbeam import FreeMotionBlend, HubBeam, SmoothTransition, lab_arm, rest_to_rest
+from hubbeam.limits import fastest_slew, peaks
+
+MODEL = HubBeam(lab_arm(), 4)
+
+
+def dense_peak(m, f) -> float:
+    t = np.linspace(m.t0, m.t1, 20001)
+    return float(np.max(np.abs(f(t))))
+
+
+@pytest.mark.parametrize(
+    "limits",
+    [
+        {"max_torque": 1.0},
+        {"max_tip_deflection": 5e-3},
+        {"max_torque": 1.0, "max_root_moment": 0.4},
+    ],
+)
+def test_fastest_slew_is_tight(limits):
+    m = fastest_slew(MODEL, np.pi / 2, **limits, duration_tol=1e-3)
+    assert m.verification.passed
+    checks = {
+        "max_torque": m.torque,
+        "max_root_moment": m.root_moment,
+        "max_tip_deflection": m.tip_deflection,
+    }
+    for key, value in limits.items():
+        assert dense_peak(m, checks[key]) <= value * (1 + 1e-9)
+    # a slew 1% faster breaks at least one limit (checked by dense sampling, independently)
+    faster = rest_to_rest(MODEL, np.pi / 2, 0.99 * m.duration)
+    fchecks = {
+        "max_torque": faster.torque,
+        "max_root_moment": faster.root_moment,
+        "max_tip_deflection": faster.tip_deflection,
+    }
+    assert any(dense_peak(faster, fchecks[k]) > v for k, v in limits.items())
+
+
+def test_peaks_match_dense_sampling():
+    m = rest_to_rest(MODEL, 1.0, 2.0)
+    p = peaks(m)
+    assert p["torque"] == pytest.approx(dense_peak(m, m.torque), rel=1e-4)
+    assert p["root_moment"] == pytest.approx(dense_peak(m, m.root_moment), rel=1e-4)
+    assert p["tip_deflection"] == pytest.approx(dense_peak(m, m.tip_deflection), rel=1e-4)
+
+
+def test_smooth_family_is_faster_within_the_same_torque():
+    paper = fastest_slew(MODEL, np.pi / 2, max_torque=1.0)
+    smooth = fastest_slew(
+        MODEL, np.pi / 2, max_torque=1.0, trajectory=FreeMotionBlend(SmoothTransition(3.0))
+    )
+    assert smooth.duration < paper.duration
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="at least one"):
+        fastest_slew(MODEL, 1.0)
+    with pytest.raises(ValueError, match="max_torque"):
+        fastest_slew(MODEL, 1.0, max_torque=-1.0)
+    with pytest.raises(ValueError, match="angle"):
+        fastest_slew(MODEL, 0.0, max_torque=1.0)
+    with pytest.raises(ValueError, match="no slew"):
+        fastest_slew(MODEL, 1.0, max_torque=1e-9, max_duration=8.0)
