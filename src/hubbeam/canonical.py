@@ -168,6 +168,11 @@ def _to_float64(x: Scalar, what: str) -> float:
         q = _arb_mid_fmpq(x)
     else:
         q = x
+    return _fmpq_to_float64(q, x, what)
+
+
+def _fmpq_to_float64(q: fmpq, x: Scalar, what: str) -> float:
+    """An exact rational as a float64; overflow and underflow of a nonzero are errors."""
     if q == 0:
         return 0.0
     try:
@@ -648,21 +653,7 @@ def _mid_float(x: Scalar, what: str) -> float:
     A nonzero value flushed to zero (or to a subnormal) would silently break round trips
     such as ``inverse_transform(transform(x))``.
     """
-    q = _exact(x)
-    if q == 0:
-        return 0.0
-    try:
-        f = float(Fraction(int(q.p), int(q.q)))
-    except OverflowError:
-        f = math.inf
-    if math.isinf(f):
-        raise Float64RangeError(f"{what} = {_fmt(x)} overflows float64")
-    if abs(f) < _FLOAT_TINY:
-        raise Float64RangeError(
-            f"{what} = {_fmt(x)} underflows float64 (min normal 2.2e-308); use the exact "
-            "or multiprecision form (Phi rows), or rescale c0"
-        )
-    return f
+    return _fmpq_to_float64(_exact(x), x, what)
 
 
 def _lcm(a: fmpz, b: fmpz) -> fmpz:
