@@ -17,6 +17,7 @@ from math import comb, factorial
 
 import numpy as np
 import pytest
+from exact_reference import bern_to_monomial as to_monomial
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.stats import binom
@@ -29,17 +30,6 @@ from hubbeam import bernstein as bz
 def frac(x) -> Fraction:
     """Exact value of a float (or int) as a Fraction."""
     return Fraction(float(x)) if not isinstance(x, int | Fraction) else Fraction(x)
-
-
-def to_monomial(c) -> list[Fraction]:
-    """Monomial coefficients of the Bernstein polynomial ``c``, straight from the definition."""
-    n = len(c) - 1
-    a = [Fraction(0)] * (n + 1)
-    for k, ck in enumerate(c):
-        ck = frac(ck)
-        for j in range(n - k + 1):
-            a[k + j] += ck * comb(n, k) * comb(n - k, j) * (-1) ** j
-    return a
 
 
 def poly_eval(a, t) -> Fraction:

@@ -22,6 +22,7 @@ import flint
 import mpmath
 import numpy as np
 import pytest
+from exact_reference import holds
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -139,18 +140,6 @@ def bern_to_monomial(c):
         for j in range(n - k + 1):
             a[k + j] = a[k + j] + ck * (comb(n, k) * comb(n - k, j) * (-1) ** j)
     return a
-
-
-def holds(ball, q) -> bool:
-    """Whether the arb ``ball`` contains the exact rational ``q`` (converted at 4096 bits, so
-    that the conversion's own rounding does not matter)."""
-    q = Fraction(q)
-    saved = flint.ctx.prec
-    flint.ctx.prec = 4096
-    try:
-        return bool(ball.contains(flint.arb(flint.fmpq(q.numerator, q.denominator))))
-    finally:
-        flint.ctx.prec = saved
 
 
 def arb_to_q(x) -> Q:

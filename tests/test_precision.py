@@ -14,12 +14,12 @@ References:
 from __future__ import annotations
 
 from fractions import Fraction
-from math import comb
 
 import flint
 import mpmath
 import numpy as np
 import pytest
+from exact_reference import bern_to_monomial, holds
 from scipy.special import betainc
 
 from hubbeam.precision import ArbBackend, Float64Backend, InsufficientPrecision, make_backend
@@ -29,17 +29,6 @@ from hubbeam.precision import ArbBackend, Float64Backend, InsufficientPrecision,
 
 def frac(x) -> Fraction:
     return Fraction(float(x))
-
-
-def bern_to_monomial(c) -> list[Fraction]:
-    """Monomial coefficients of a Bernstein polynomial, from the definition."""
-    n = len(c) - 1
-    a = [Fraction(0)] * (n + 1)
-    for k, ck in enumerate(c):
-        ck = frac(ck)
-        for j in range(n - k + 1):
-            a[k + j] += ck * comb(n, k) * comb(n - k, j) * (-1) ** j
-    return a
 
 
 def poly_eval(a, t):
@@ -63,18 +52,6 @@ def bern_mp(c, t):
         mpmath.mpf(float(ck)) * mpmath.binomial(n, k) * t**k * (1 - t) ** (n - k)
         for k, ck in enumerate(c)
     )
-
-
-def holds(ball, q) -> bool:
-    """Whether the arb ``ball`` contains the exact rational ``q`` (converted at 4096 bits, so
-    that the conversion's own rounding does not matter)."""
-    q = Fraction(q)
-    saved = flint.ctx.prec
-    flint.ctx.prec = 4096
-    try:
-        return bool(ball.contains(flint.arb(flint.fmpq(q.numerator, q.denominator))))
-    finally:
-        flint.ctx.prec = saved
 
 
 def arb_value(p, t: float) -> flint.arb:
