@@ -529,3 +529,38 @@ def test_blend_every_mode_excited_beam(family):
     resid = x1 - x0 - integral
     size = np.abs(rhs(np.linspace(p.t0, p.t1, 2001))).max() * p.T
     assert np.max(np.abs(resid)) <= 1e-12 * size
+
+
+# -- robust rest-to-rest plans ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_robust_polynomial_sensitivity_rate(order):
+    """Residual energy after a frequency error e falls like e^(2 order) (order 1 = paper)."""
+    from hubbeam import HubBeam, lab_arm, rest_to_rest, simulate
+    from hubbeam.trajectory import RobustPolynomial
+
+    model = HubBeam(lab_arm(), 3)
+    m = rest_to_rest(model, np.pi / 2, 2.0, trajectory=RobustPolynomial(order))
+    assert m.verification.terminal_error <= 1e-9
+    errors = np.array([4e-3, 2e-3, 1e-3])
+    residual = []
+    for e in errors:
+        wrong = HubBeam.from_modal(model.omega * (1 + e), model.b)
+        x = simulate(wrong, m.control, np.zeros(model.n_states), (0.0, 2.0)).x_final
+        residual.append(0.5 * np.sum(x[2:] ** 2))
+    slope = np.polyfit(np.log(errors), np.log(residual), 1)[0]
+    assert slope == pytest.approx(2 * order, abs=0.15)
+
+
+def test_robust_polynomial_rejects_vibrating_data_and_bad_order():
+    from hubbeam import HubBeam, lab_arm, steer
+    from hubbeam.trajectory import RobustPolynomial, family_from_name
+
+    model = HubBeam(lab_arm(), 2)
+    x0 = model.state(0.0, 0.0, [1e-3, 0.0])
+    with pytest.raises(ValueError, match="rest-to-rest"):
+        steer(model, x0, model.state(1.0), 0.0, 2.0, trajectory=RobustPolynomial())
+    with pytest.raises(ValueError, match="order"):
+        RobustPolynomial(0)
+    assert family_from_name(RobustPolynomial(3).name) == RobustPolynomial(3)

@@ -16,7 +16,13 @@ from .nonlinear import NonlinearMiss, nonlinear_miss, simulate_nonlinear
 from .simulate import Simulation, simulate
 from .spillover import Spillover, spillover
 from .steer import Maneuver, Verification, rest_to_rest, steer
-from .trajectory import FreeMotionBlend, MinimalPolynomial, MinimalTransition, SmoothTransition
+from .trajectory import (
+    FreeMotionBlend,
+    MinimalPolynomial,
+    MinimalTransition,
+    RobustPolynomial,
+    SmoothTransition,
+)
 
 __all__ = [
     "Beam",
@@ -30,6 +36,7 @@ __all__ = [
     "Modes",
     "NonlinearMiss",
     "PrecisionError",
+    "RobustPolynomial",
     "Simulation",
     "SmoothTransition",
     "Spillover",

@@ -42,7 +42,7 @@ from .io import (
     write_trajectory,
 )
 from .model import HubBeam
-from .trajectory import FreeMotionBlend, MinimalPolynomial, SmoothTransition
+from .trajectory import FreeMotionBlend, MinimalPolynomial, RobustPolynomial, SmoothTransition
 
 __all__ = ["build_parser", "main"]
 
@@ -179,6 +179,7 @@ TRAJECTORIES = {
     "auto": lambda: None,
     "paper": lambda: MinimalPolynomial(),
     "smooth": lambda: FreeMotionBlend(SmoothTransition(3.0)),
+    "robust": lambda: RobustPolynomial(2),
 }
 
 
@@ -287,7 +288,8 @@ def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
         choices=sorted(TRAJECTORIES),
         default="auto",
         help="flat-output family: 'paper' (the minimal polynomial of Theorem 2), 'smooth' "
-        "(free-motion blend with SmoothTransition(3): lower peaks for many modes) or 'auto' "
+        "(free-motion blend with SmoothTransition(3): lower peaks for many modes), 'robust' "
+        "(rest-to-rest only: RobustPolynomial(2), insensitive to frequency errors) or 'auto' "
         "(the library's default: paper for rest-to-rest, the blend with SmoothTransition(2) "
         "otherwise)",
     )

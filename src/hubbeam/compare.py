@@ -97,6 +97,7 @@ __all__ = [
 METHODS = (
     "hubbeam",
     "hubbeam-smooth",
+    "hubbeam-robust",
     "gramian",
     "zv",
     "zvd",
@@ -457,12 +458,16 @@ def _zero_outside(f, t0: float, t1: float):
 
 
 def _plan_hubbeam(
-    model: HubBeam, angle: float, duration: float, t0: float, smooth: bool = False
+    model: HubBeam, angle: float, duration: float, t0: float, variant: str = "hubbeam"
 ) -> _Plan:
     from .steer import rest_to_rest
-    from .trajectory import FreeMotionBlend, SmoothTransition
+    from .trajectory import FreeMotionBlend, RobustPolynomial, SmoothTransition
 
-    family = FreeMotionBlend(SmoothTransition(3.0)) if smooth else None
+    family = {
+        "hubbeam": None,
+        "hubbeam-smooth": FreeMotionBlend(SmoothTransition(3.0)),
+        "hubbeam-robust": RobustPolynomial(2),
+    }[variant]
     m = rest_to_rest(model, angle, duration, t0=t0, trajectory=family)
     fam = getattr(m.trajectory, "name", type(m.trajectory).__name__)
     return _Plan(
@@ -842,10 +847,8 @@ def compare(
         try:
             best = math.inf
             for _ in range(repeats):
-                if method in ("hubbeam", "hubbeam-smooth"):
-                    plan = _plan_hubbeam(
-                        model, angle, duration, t0, smooth=method == "hubbeam-smooth"
-                    )
+                if method.startswith("hubbeam"):
+                    plan = _plan_hubbeam(model, angle, duration, t0, method)
                 elif method == "gramian":
                     plan = _plan_gramian(model, x0, x1, t0, t1)
                 elif method in ("zv", "zvd", "zv-fit", "zvd-fit"):

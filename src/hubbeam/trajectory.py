@@ -31,6 +31,7 @@ __all__ = [
     "MinimalPolynomial",
     "MinimalTransition",
     "Problem",
+    "RobustPolynomial",
     "SmoothTransition",
     "family_from_name",
     "free_motion",
@@ -128,6 +129,70 @@ class MinimalPolynomial:
         sc = flat.scalars(be, problem.omega, problem.b, problem.T)
         p = self._poly(be, problem, sc)
         return _series(be, problem, flat.rigid_state(be, sc, p), None), False
+
+    def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        p = self._poly(be, problem, sc)
+        return _series(be, problem, [flat.rigid_flat(be, sc, p, derivative)], None), False
+
+
+@dataclass(frozen=True)
+class RobustPolynomial:
+    """Rest-to-rest plans insensitive to frequency errors (the flat analogue of ZVD shaping).
+
+    The flat output is ``p = F(D)^(order-1) [Theta s]`` with ``s = I_tau(m, m)``,
+    ``m = 2 order N + 2``, so that ``v = D^2 F(D)^order [Theta s]``. The Fourier transform of
+    ``v`` then has zeros of multiplicity ``order`` at every ``+-omega_j``: the residual
+    vibration of mode ``j`` and its first ``order - 1`` derivatives with respect to
+    ``omega_j`` vanish, so an error ``e`` in the frequencies leaves a residual of order
+    ``e^order`` in amplitude (``order = 1`` is the paper's minimal polynomial). The price
+    is a longer transition polynomial (degree ``4 order N + 3``) and a larger peak.
+
+    Only for rest-to-rest data (the hub at rest, the beam straight, at both ends).
+
+    Parameters
+    ----------
+    order : int
+        Multiplicity of the zeros, >= 1. Default 2.
+    """
+
+    order: int = 2
+
+    def __post_init__(self) -> None:
+        if isinstance(self.order, bool) or not isinstance(self.order, int) or self.order < 1:
+            raise ValueError(f"order must be an integer >= 1, got {self.order!r}")
+
+    @property
+    def name(self) -> str:
+        return f"robust-polynomial(order={self.order})"
+
+    def degree(self, n_modes: int) -> int:
+        return 2 * (2 * self.order * n_modes + 2) - 1
+
+    def _poly(self, be, problem: Problem, sc):
+        if not problem.is_rest_to_rest:
+            raise ValueError(
+                "RobustPolynomial is for rest-to-rest data (hub and beam at rest at both ends)"
+            )
+        s = be.transition(2 * self.order * problem.n_modes + 2)
+        th0, th1 = problem.x0[0], problem.x1[0]
+        p = s * be.real(th1 - th0) + be.real(th0)
+        for _ in range(self.order - 1):
+            for f in flat.rigid_factors(be, sc):
+                p = f(p)
+        return p
+
+    def control(self, be, problem: Problem) -> ModalSeries:
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        return _series(
+            be, problem, [flat.rigid_control(be, sc, self._poly(be, problem, sc))], None
+        )
+
+    def state(self, be, problem: Problem) -> tuple[ModalSeries, bool]:
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        return _series(
+            be, problem, flat.rigid_state(be, sc, self._poly(be, problem, sc)), None
+        ), False
 
     def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
         sc = flat.scalars(be, problem.omega, problem.b, problem.T)
@@ -311,6 +376,9 @@ def family_from_name(name: str):
 
     if name == MinimalPolynomial.name:
         return MinimalPolynomial()
+    robust = re.fullmatch(r"robust-polynomial\(order=(\d+)\)", str(name))
+    if robust:
+        return RobustPolynomial(int(robust.group(1)))
     if name == "free-motion-blend(minimal)":
         return FreeMotionBlend(MinimalTransition())
     match = re.fullmatch(r"free-motion-blend\(smooth\(spread=([0-9.eE+-]+)\)\)", str(name))
