@@ -377,6 +377,8 @@ def test_bad_beam_file_in_a_subprocess(tmp_path):
         ["slew", "--rtol", "0"],
         ["slew", "--rtol", "1.5"],
         ["slew", "--trajectory", "gevrey"],
+        ["slew", "--max-torque", "1", "--time", "2"],
+        ["slew", "--max-torque", "-1"],
         ["nonsense"],
         [],
     ],
@@ -403,6 +405,19 @@ def test_slew_smooth_trajectory(tmp_path, monkeypatch, capsys):
     paper = rest_to_rest(model, math.pi / 2, 2.0)
     assert again.peak_control < paper.peak_control  # the point of the option
     assert relative_error(model, again) <= 1e-8
+
+
+def test_slew_within_a_torque_limit(tmp_path, monkeypatch, capsys):
+    """--max-torque finds the duration; the written plan respects the limit (dense check)."""
+    monkeypatch.chdir(tmp_path)
+    assert call("slew", "--modes", "3", "--max-torque", "1.5") == 0
+    record = read_maneuver(tmp_path / "hubbeam-out/lab-arm")
+    m = record.replan()
+    t = np.linspace(m.t0, m.t1, 20001)
+    assert np.max(np.abs(m.torque(t))) <= 1.5 * (1 + 1e-9)
+    faster = rest_to_rest(HubBeam(lab_arm(), 3), math.pi / 2, 0.99 * (m.t1 - m.t0))
+    assert np.max(np.abs(faster.torque(t * 0.99))) > 1.5
+    assert "limits" in record.document["inputs"]
 
 
 def test_bad_usage_in_a_subprocess(tmp_path):

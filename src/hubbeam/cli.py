@@ -213,7 +213,25 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         "by simulation and write maneuver.json, trajectory.csv and figures to --out.",
     )
     p.add_argument("--angle", type=_finite, default=90.0, help="slew angle [deg] (default 90)")
-    p.add_argument("--time", type=_positive, default=2.0, help="duration [s] (default 2)")
+    p.add_argument("--time", type=_positive, default=None, help="duration [s] (default 2)")
+    p.add_argument(
+        "--max-torque",
+        type=_positive,
+        metavar="NM",
+        help="instead of --time: the fastest slew whose hub torque stays within NM [N m]",
+    )
+    p.add_argument(
+        "--max-moment",
+        type=_positive,
+        metavar="NM",
+        help="instead of --time: keep the root bending moment within NM [N m]",
+    )
+    p.add_argument(
+        "--max-tip",
+        type=_positive,
+        metavar="M",
+        help="instead of --time: keep the tip deflection within M [m]",
+    )
     _common(p)
     p.set_defaults(func=_slew)
 
@@ -322,19 +340,32 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
     out = _out_dir(args, beam)
     check_output_directory(out, args.force)
     model = HubBeam(beam, args.modes)
-    label = f"planning and verifying ({args.modes} modes)"
-    maneuver = progress.run(
-        0.05,
-        label,
-        functools.partial(rest_to_rest, **_plan_options(args)),
-        model,
-        math.radians(args.angle),
-        args.time,
-    )
+    limits = {
+        "max_torque": args.max_torque,
+        "max_root_moment": args.max_moment,
+        "max_tip_deflection": args.max_tip,
+    }
+    limits = {k: v for k, v in limits.items() if v is not None}
+    if limits and args.time is not None:
+        raise UsageError("give either --time or limits (--max-torque/--max-moment/--max-tip)")
+    angle = math.radians(args.angle)
+    if limits:
+        from .limits import fastest_slew
+
+        label = f"searching the fastest slew within the limits ({args.modes} modes)"
+        plan = functools.partial(fastest_slew, **limits, **_plan_options(args))
+        maneuver = progress.run(0.05, label, plan, model, angle)
+        args.time = maneuver.duration
+    else:
+        args.time = 2.0 if args.time is None else args.time
+        label = f"planning and verifying ({args.modes} modes)"
+        plan = functools.partial(rest_to_rest, **_plan_options(args))
+        maneuver = progress.run(0.05, label, plan, model, angle, args.time)
     inputs = {
         "angle_deg": args.angle,
         "angle": math.radians(args.angle),
         "time": args.time,
+        "limits": limits,
         "modes": args.modes,
         "beam_file": args.beam,
         "trajectory": args.trajectory,
