@@ -69,3 +69,31 @@ def test_bad_arguments():
         fastest_slew(MODEL, 0.0, max_torque=1.0)
     with pytest.raises(ValueError, match="no slew"):
         fastest_slew(MODEL, 1.0, max_torque=1e-9, max_duration=8.0)
+
+
+def test_max_duration_is_searched_up_to_itself():
+    """A limit met only near max_duration (not a power of two) is found, not refused."""
+    m = fastest_slew(MODEL, np.pi / 2, max_torque=0.12, max_duration=9.0)  # needs ~8.66 s
+    assert 8.0 < m.duration <= 9.0
+    assert dense_peak(m, m.torque) <= 0.12 * (1 + 1e-9)
+    with pytest.raises(ValueError, match=r"max_duration=0\.3"):
+        fastest_slew(MODEL, np.pi / 2, max_tip_deflection=0.5, max_duration=0.3)
+
+
+def test_tip_limit_needs_no_hub_inertia():
+    from hubbeam import Beam
+
+    model = HubBeam(Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5), 2)
+    m = fastest_slew(model, 1.0, max_tip_deflection=0.05)
+    assert dense_peak(m, m.tip_deflection) <= 0.05 * (1 + 1e-9)
+
+
+def test_loose_limits_stop_at_the_fastest_verifiable_plan():
+    """A limit that any slew meets: the answer is the fastest plan that still verifies."""
+    m = fastest_slew(HubBeam(lab_arm(), 2), 1.0, max_tip_deflection=1e6, duration_tol=0.05)
+    assert m.verification.passed and m.duration < 0.1
+
+
+def test_duration_cannot_be_passed_through():
+    with pytest.raises(ValueError, match="duration"):
+        fastest_slew(MODEL, 1.0, max_torque=1.0, duration=2.0)

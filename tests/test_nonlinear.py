@@ -56,3 +56,9 @@ def test_needs_the_hub_inertia():
     model = HubBeam(Beam(length=1.0, EI=1.0, rho=1.0), 2)
     with pytest.raises(ValueError, match="hub_inertia"):
         simulate_nonlinear(model, lambda t: np.zeros_like(t), np.zeros(6), (0.0, 1.0))
+
+
+@pytest.mark.parametrize("span", [(0.0, np.inf), (0.0, 1.0, 2.0), (1.0, 0.0), "ab"])
+def test_bad_t_span(span):
+    with pytest.raises(ValueError, match="t_span"):
+        simulate_nonlinear(MODEL, lambda t: np.zeros_like(t), np.zeros(MODEL.n_states), span)

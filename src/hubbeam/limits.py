@@ -9,24 +9,23 @@ plan respects every limit.
 from __future__ import annotations
 
 from . import _validate as val
+from .errors import PrecisionError
 from .model import HubBeam
 from .steer import Maneuver, rest_to_rest
 
 __all__ = ["fastest_slew", "peaks"]
 
 
-def peaks(maneuver: Maneuver) -> dict[str, float]:
+_PEAKS = {
+    "torque": ("max_torque", "peak_torque"),
+    "root_moment": ("max_root_moment", "peak_root_moment"),
+    "tip_deflection": ("max_tip_deflection", "peak_tip_deflection"),
+}
+
+
+def peaks(maneuver: Maneuver, which=tuple(_PEAKS)) -> dict[str, float]:
     """The limited quantities of a plan: peak torque, root moment and tip deflection."""
-    return {
-        "torque": maneuver.peak_torque,
-        "root_moment": maneuver.peak_root_moment,
-        "tip_deflection": maneuver.peak_tip_deflection,
-    }
-
-
-def _within(m: Maneuver, limits: dict[str, float]) -> bool:
-    p = peaks(m)
-    return all(p[k] <= v for k, v in limits.items())
+    return {k: getattr(maneuver, _PEAKS[k][1]) for k in which}
 
 
 def fastest_slew(
@@ -52,9 +51,9 @@ def fastest_slew(
         Limits on ``max |tau|`` [N m], ``max |EI w_xx(0)|`` [N m] and ``max |w(l)|`` [m]; at
         least one.
     duration_tol : float, optional
-        Relative accuracy of the duration found. Default 1e-3.
+        Relative accuracy of the duration found, in (0, 1). Default 1e-3.
     max_duration : float, optional
-        Give up beyond this duration [s].
+        The longest slew considered [s].
     **kwargs
         Passed to :func:`hubbeam.rest_to_rest` (``trajectory``, ``rtol``, ``precision``).
 
@@ -62,7 +61,8 @@ def fastest_slew(
     -------
     Maneuver
         The verified plan; its duration is within ``duration_tol`` of the shortest one that
-        meets the limits (the peaks are sampled densely).
+        meets the limits and that can be verified to ``rtol``. The peaks fall as the slew
+        gets slower, which the bisection relies on.
 
     Raises
     ------
@@ -72,40 +72,59 @@ def fastest_slew(
     a = val.real_float("angle", angle)
     if a == 0.0:
         raise ValueError("angle must be nonzero")
+    for key in ("duration", "t0", "model"):
+        if key in kwargs:
+            raise ValueError(f"fastest_slew chooses the duration itself; do not pass {key!r}")
     limits = {}
-    for key, value in (
-        ("torque", max_torque),
-        ("root_moment", max_root_moment),
-        ("tip_deflection", max_tip_deflection),
-    ):
+    given = {
+        "torque": max_torque,
+        "root_moment": max_root_moment,
+        "tip_deflection": max_tip_deflection,
+    }
+    for key, value in given.items():
         if value is not None:
-            limits[key] = val.positive_float(f"max_{key}", value)
+            limits[key] = val.positive_float(_PEAKS[key][0], value)
     if not limits:
         raise ValueError("give at least one of max_torque, max_root_moment, max_tip_deflection")
     tol = val.positive_float("duration_tol", duration_tol)
+    if not tol < 1.0:
+        raise ValueError(f"duration_tol must lie in (0, 1), got {duration_tol!r}")
     t_max = val.positive_float("max_duration", max_duration)
 
-    def plan(duration: float) -> Maneuver:
-        return rest_to_rest(model, a, duration, **kwargs)
+    def feasible(duration: float) -> Maneuver | None:
+        """The verified plan if it meets the limits, else None (also if it cannot be verified)."""
+        try:
+            m = rest_to_rest(model, a, duration, **kwargs)
+        except PrecisionError:
+            return None  # too fast to verify: treated as infeasible
+        p = peaks(m, tuple(limits))
+        return m if all(p[k] <= v for k, v in limits.items()) else None
 
-    hi = 1.0
-    m_hi = plan(hi)
-    while not _within(m_hi, limits):
-        hi *= 2.0
-        if hi > t_max:
-            raise ValueError(f"no slew of up to {t_max:g} s meets the limits {limits}")
-        m_hi = plan(hi)
-    lo = hi / 2.0
-    while _within(plan(lo), limits):
-        hi, lo = lo, lo / 2.0
-        if lo < 1e-6:
-            raise ValueError("the limits are met by arbitrarily fast slews; check their values")
-    m_hi = plan(hi)
+    # bracket: hi feasible, lo infeasible
+    hi = min(1.0, t_max)
+    best = feasible(hi)
+    lo = None
+    while best is None:
+        lo = hi
+        if hi >= t_max:
+            names = ", ".join(f"{_PEAKS[k][0]}={v:g}" for k, v in limits.items())
+            raise ValueError(f"no slew of up to max_duration={t_max:g} s meets {names}")
+        hi = min(2.0 * hi, t_max)
+        best = feasible(hi)
+    if lo is None:
+        lo = hi / 2.0
+        while (m := feasible(lo)) is not None:
+            hi, best = lo, m
+            lo /= 2.0
+            if lo < 1e-9 * t_max:
+                raise ValueError(
+                    "the limits are met by arbitrarily fast slews; check their values"
+                )
     while (hi - lo) > tol * hi:
         mid = 0.5 * (lo + hi)
-        m_mid = plan(mid)
-        if _within(m_mid, limits):
-            hi, m_hi = mid, m_mid
+        m = feasible(mid)
+        if m is not None:
+            hi, best = mid, m
         else:
             lo = mid
-    return m_hi
+    return best

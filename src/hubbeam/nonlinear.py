@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from . import _validate as val
 from .model import HubBeam
 
 __all__ = ["NonlinearMiss", "nonlinear_miss", "simulate_nonlinear"]
@@ -81,9 +82,13 @@ def simulate_nonlinear(
     xs = model.check_state(x0, "x0")
     theta, rate, q, qd = model.physical(xs)
     y0 = np.concatenate(([theta, rate], q, qd))
-    t0, t1 = (float(t) for t in t_span)
+    try:
+        t0, t1 = t_span
+    except (TypeError, ValueError):
+        raise ValueError(f"t_span must be a pair (t0, t1), got {t_span!r}") from None
+    t0, t1 = val.real_float("t_span[0]", t0), val.real_float("t_span[1]", t1)
     if not t1 > t0:
-        raise ValueError("t_span must have t1 > t0")
+        raise ValueError(f"t_span must have t1 > t0, got {t_span!r}")
     sol = solve_ivp(
         _rhs(model, torque),
         (t0, t1),

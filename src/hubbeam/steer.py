@@ -180,9 +180,12 @@ class Maneuver:
         return _refined_peak(lambda t: np.abs(self._control(t)[0]), grid)
 
     def _peak_of(self, f) -> float:
-        nodes, _ = self._quadrature
-        step = max(1, nodes.size // 20000)  # the state is costlier than the control
-        grid = np.concatenate([[self.t0], nodes[::step], [self.t1]])
+        """Peak of ``|f|``: 8 samples a period of the fastest mode (and of the polynomial's
+        own wiggles), then local zooms at the highest local maxima."""
+        cycles = float(np.max(self.model.omega)) * (self.t1 - self.t0) / (2 * np.pi)
+        degree = self.trajectory.degree(self.model.n_modes)
+        n = int(min(max(2001, 8 * cycles, 10 * degree), 400_000))
+        grid = np.linspace(self.t0, self.t1, n)
         return _refined_peak(lambda t: np.abs(f(t)), grid)
 
     @cached_property
@@ -211,7 +214,10 @@ def _refined_peak(f, grid: np.ndarray) -> float:
     """``max f`` on the span of ``grid``: dense samples, then two local zooms at the top ones."""
     vals = f(grid)
     best = float(np.max(vals))
-    for i in np.argsort(vals)[-8:]:
+    inner = np.flatnonzero((vals[1:-1] >= vals[:-2]) & (vals[1:-1] >= vals[2:])) + 1
+    candidates = np.concatenate([[0, grid.size - 1], inner])
+    top = candidates[np.argsort(vals[candidates])[-16:]]
+    for i in top:
         lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
         for _ in range(3):
             fine = np.linspace(lo, hi, 65)
@@ -271,8 +277,9 @@ def _simulate_verified(model, control, x0, t0, t1, tolerance: float):
     from .simulate import simulate
 
     sim = simulate(model, control, x0, (t0, t1))
+    floor = 1e-13 * max(float(np.max(np.abs(x0))), 1.0)  # rounding: more panels cannot help
     for _ in range(2):
-        if not sim.error_estimate > tolerance:
+        if not sim.error_estimate > max(tolerance, floor):
             break
         sim = simulate(model, control, x0, (t0, t1), panels=min(4 * sim.panels, 10**7))
     return sim
