@@ -144,11 +144,8 @@ def zvd_shaper(omega: float, zeta: float = 0.0) -> Shaper:
     ValueError
         If ``omega <= 0`` or ``zeta`` is outside ``[0, 1)``.
     """
-    w, z = _omega_zeta(omega, zeta)
-    wd = w * math.sqrt(1.0 - z * z)
-    K = math.exp(-z * math.pi / math.sqrt(1.0 - z * z))
-    amps = np.array([1.0, 2.0 * K, K * K]) / (1.0 + K) ** 2
-    return Shaper(amps, np.array([0.0, 1.0, 2.0]) * (math.pi / wd))
+    zv = zv_shaper(omega, zeta)
+    return convolve_shapers(zv, zv)
 
 
 def convolve_shapers(*shapers: Shaper, merge_tol: float = 1e-12) -> Shaper:
