@@ -8,8 +8,10 @@ import io
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -485,3 +487,84 @@ def test_progress_bar_drawn_during_slew(tmp_path, monkeypatch, capsys):
     drawn = sys.stderr.getvalue()
     assert "planning" in drawn and "figures" in drawn and drawn.endswith("\r")
     assert "terminal error" in capsys.readouterr().out
+
+
+def test_force_refuses_the_reported_data_loss(tmp_path):
+    # mkdir project; echo '{}' > project/maneuver.json; echo notes > project/notes.txt
+    # hubbeam slew --modes 1 --out project --force
+    project = tmp_path / "project"
+    project.mkdir()
+    (project / "maneuver.json").write_text("{}\n")
+    (project / "notes.txt").write_text("notes\n")
+    proc = run("slew", "--modes", "1", "--out", str(project), "--force", cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert "not a hubbeam output" in proc.stderr and "Traceback" not in proc.stderr
+    assert (project / "notes.txt").read_text() == "notes\n"
+    assert (project / "maneuver.json").read_text() == "{}\n"
+    # a user's file added to a real earlier output is not deleted either
+    out = tmp_path / "out"
+    assert call("slew", "--modes", "1", "--out", str(out)) == 0
+    (out / "notes.txt").write_text("mine")
+    before = sorted(p.name for p in out.iterdir())
+    assert call("slew", "--modes", "1", "--out", str(out), "--force") == 2
+    assert sorted(p.name for p in out.iterdir()) == before
+    (out / "notes.txt").unlink()
+    assert call("slew", "--modes", "1", "--out", str(out), "--force") == 0
+
+
+def _tree(path: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(path)): p.read_bytes() for p in sorted(path.rglob("*"))}
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_signal_at_ten_points_leaves_no_partial_output(tmp_path, monkeypatch, sig):
+    monkeypatch.setattr(cli, "ANIMATION_FRAMES", 8)
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "o"
+    assert call("slew", "--modes", "1", "--out", str(out), "--animate") == 0
+    earlier = _tree(out)
+    calls = {"n": 0, "at": 0}
+    original = cli.Progress.__call__
+
+    def progress(self, fraction, label):
+        calls["n"] += 1
+        if calls["n"] == calls["at"]:
+            os.kill(os.getpid(), sig)
+        return original(self, fraction, label)
+
+    monkeypatch.setattr(cli.Progress, "__call__", progress)
+    # the stages of one run (planning, sampling, each file and frame) numbered 1..n
+    calls.update(n=0, at=-1)
+    assert call("slew", "--modes", "2", "--out", str(out), "--animate", "--force") == 0
+    stages = calls["n"]
+    assert stages >= 10
+    new = _tree(out)
+    points = np.unique(np.linspace(1, stages, 10).round().astype(int))
+    assert points.size == 10
+    for at in points:
+        calls.update(n=0, at=int(at))
+        code = call("slew", "--modes", "1", "--out", str(out), "--animate", "--force")
+        assert code == (143 if sig == signal.SIGTERM else 130), at
+        assert _tree(out) == new, at  # the earlier output intact
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["o"], at  # no leftovers
+    assert earlier != new
+
+
+def test_sigterm_exit_code_of_a_real_process(tmp_path):
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hubbeam", "slew", "--modes", "8", "--animate", "--out", "o"],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:  # pragma: no cover - a very fast machine finished first
+        return
+    assert proc.returncode == 143, err
+    assert "terminated" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []

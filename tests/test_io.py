@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
@@ -139,20 +140,159 @@ def test_output_directory_new(tmp_path):
     assert leftovers(out.parent) == []
 
 
+def earlier_output(directory, files=None, **extra):
+    """A directory laid out as an earlier hubbeam output: a valid record and its files."""
+    files = {"trajectory": "trajectory.csv", "figures": {"hub": "hub.png"}, "animation": None}
+    directory.mkdir()
+    doc = {
+        "schema": SCHEMA,
+        "schema_version": SCHEMA_VERSION,
+        "beam": {},
+        "modal": {},
+        "maneuver": {},
+        "files": files,
+        **extra,
+    }
+    (directory / "maneuver.json").write_text(json.dumps(doc))
+    (directory / "trajectory.csv").write_text("t\n0\n")
+    (directory / "hub.png").write_bytes(b"png")
+    return directory
+
+
 def test_output_directory_existing_needs_force(tmp_path):
-    out = tmp_path / "out"
-    out.mkdir()
-    (out / "maneuver.json").write_text("{}")
-    (out / "keep").write_text("precious")
+    out = earlier_output(tmp_path / "out")
     with pytest.raises(OutputExistsError, match="--force"), output_directory(out):
         pytest.fail("must not be entered")  # pragma: no cover
     with pytest.raises(OutputExistsError):
         check_output_directory(out)
-    assert (out / "keep").read_text() == "precious"
+    assert (out / "trajectory.csv").exists()
     with output_directory(out, force=True) as tmp:
         (tmp / "new").write_text("2")
     assert sorted(p.name for p in out.iterdir()) == ["new"]
     assert leftovers(tmp_path) == []
+
+
+def test_force_data_loss_reproduction(tmp_path, monkeypatch):
+    # the reported case: a '{}' maneuver.json beside the user's notes
+    project = tmp_path / "project"
+    project.mkdir()
+    (project / "maneuver.json").write_text("{}")
+    (project / "notes.txt").write_text("notes")
+    with pytest.raises(OutputExistsError, match="not a hubbeam output"):
+        check_output_directory(project, force=True)
+    with pytest.raises(OutputExistsError), output_directory(project, force=True):
+        pytest.fail("must not be entered")  # pragma: no cover
+    assert (project / "notes.txt").read_text() == "notes"
+
+
+def _foreign_directories(root):
+    """Ten kinds of directory that --force must never replace (name -> path)."""
+    kinds = {}
+    d = earlier_output(root / "user-file-beside-record")
+    (d / "notes.txt").write_text("mine")
+    kinds["user file beside a valid record"] = d
+    d = root / "empty-json-record"
+    d.mkdir()
+    (d / "maneuver.json").write_text("{}")
+    (d / "notes.txt").write_text("mine")
+    kinds["'{}' record beside user files"] = d
+    d = root / "not-json"
+    d.mkdir()
+    (d / "maneuver.json").write_text("this is not JSON")
+    kinds["maneuver.json that is not JSON"] = d
+    d = root / "other-program"
+    d.mkdir()
+    (d / "maneuver.json").write_text(json.dumps({"schema": "flight.plan", "files": {}}))
+    kinds["another program's maneuver.json"] = d
+    d = earlier_output(root / "subdir")
+    (d / "raw").mkdir()
+    (d / "raw" / "data.bin").write_bytes(b"\0")
+    kinds["subdirectory beside a valid record"] = d
+    real = root / "real-data"
+    real.mkdir()
+    (real / "thesis.tex").write_text("years of work")
+    link = root / "link-to-data"
+    link.symlink_to(real, target_is_directory=True)
+    kinds["symbolic link to a directory"] = link
+    d = earlier_output(root / "linked-file")
+    (d / "hub.png").unlink()
+    (d / "hub.png").symlink_to(real / "thesis.tex")
+    kinds["listed name that is a link"] = d
+    d = earlier_output(root / "future-version", schema_version=SCHEMA_VERSION + 1)
+    doc = json.loads((d / "maneuver.json").read_text())
+    doc["schema_version"] = SCHEMA_VERSION + 1
+    (d / "maneuver.json").write_text(json.dumps(doc))
+    kinds["record of another schema version"] = d
+    d = root / "escaping-names"
+    d.mkdir()
+    doc = {k: {} for k in ("beam", "modal", "maneuver")}
+    doc.update(schema=SCHEMA, schema_version=SCHEMA_VERSION, files={"x": "../thesis.tex"})
+    (d / "maneuver.json").write_text(json.dumps(doc))
+    (d / "thesis.tex").write_text("mine")
+    kinds["record listing a path outside it"] = d
+    d = root / "record-is-directory"
+    d.mkdir()
+    (d / "maneuver.json").mkdir()
+    (d / "maneuver.json" / "keep").write_text("mine")
+    kinds["maneuver.json that is a directory"] = d
+    return kinds
+
+
+def _snapshot(path):
+    """Every entry under ``path`` (links not followed) with its content."""
+    out = {}
+    for p in sorted(Path(path).rglob("*")):
+        out[str(p)] = p.readlink() if p.is_symlink() else (p.read_bytes() if p.is_file() else None)
+    return out
+
+
+def test_force_never_deletes_foreign_directories_of_ten_kinds(tmp_path):
+    kinds = _foreign_directories(tmp_path)
+    assert len(kinds) == 10
+    before = _snapshot(tmp_path)
+    for kind, d in kinds.items():
+        with pytest.raises(OutputExistsError) as info, output_directory(d, force=True) as tmp:
+            (tmp / "maneuver.json").write_text("{}")  # pragma: no cover
+            pytest.fail(f"{kind}: replaced")  # pragma: no cover
+        assert str(d) in str(info.value), kind
+    assert _snapshot(tmp_path) == before
+    assert leftovers(tmp_path) == []
+
+
+def test_force_names_the_foreign_files(tmp_path):
+    d = earlier_output(tmp_path / "out")
+    (d / "notes.txt").write_text("mine")
+    (d / "raw").mkdir()
+    with pytest.raises(OutputExistsError, match=r"notes\.txt, raw"):
+        check_output_directory(d, force=True)
+
+
+def test_stale_temporaries_of_dead_processes_are_removed(tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    dead = int(proc.stdout)  # that process has exited
+    stale = tmp_path / f".out.tmp-{dead}-0123abcd"
+    stale.mkdir()
+    (stale / "trajectory.csv").write_text("big")
+    old = tmp_path / f".out.old-{dead}-0123abcd"
+    old.mkdir()
+    live = tmp_path / f".out.tmp-{os.getpid()}-89abcdef"
+    live.mkdir()
+    unrelated = tmp_path / f".other.tmp-{dead}-0123abcd"
+    unrelated.mkdir()
+    mine = tmp_path / f".out.tmp-{dead}-notmine"
+    mine.mkdir()
+    with output_directory(tmp_path / "out") as tmp:
+        (tmp / "f").write_text("1")
+    assert not stale.exists() and not old.exists()
+    assert live.exists() and unrelated.exists() and mine.exists()
 
 
 def test_force_never_replaces_foreign_directories(tmp_path, monkeypatch):

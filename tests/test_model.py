@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hubbeam import Beam
+from hubbeam.beam import lab_arm
 from hubbeam.errors import UncontrollableError
 from hubbeam.model import HubBeam
 
@@ -250,3 +251,23 @@ def test_to_statespace_angle_output_is_siso():
     assert complex(control.evalfr(sys, s)) == pytest.approx(1 / s**2)
     with pytest.raises(ValueError, match="output"):
         model.to_statespace("tip")
+
+
+@pytest.mark.parametrize(
+    "bad, what",
+    [
+        ([1 + 0.5j, 0, 0, 0, 0, 0], "complex"),
+        ([1 + 0j, 0, 0, 0, 0, 0], "complex"),
+        ([True, False, False, False, False, False], "booleans"),
+        (["1", "0", "0", "0", "0", "0"], "U1"),
+        ([object()] * 6, "object"),
+    ],
+)
+def test_states_refuse_what_is_not_real(bad, what):
+    model = HubBeam(lab_arm(), 2)
+    with pytest.raises(ValueError, match=f"x1 must be real numbers.*{what}"):
+        model.check_state(bad, "x1")
+    with pytest.raises(ValueError, match="q must be real numbers, got complex"):
+        model.state(q=[1e-3 + 1e-3j, 0j])
+    with pytest.raises(ValueError, match="x1 must be real numbers, got a string"):
+        model.check_state("123456", "x1")

@@ -52,10 +52,7 @@ def count(name: str, value: object, *, minimum: int = 1, maximum: int = MAX_MODE
 
 def finite_vector(name: str, value: object, length: int | None = None) -> np.ndarray:
     """Return ``value`` as a finite 1-D float64 array, optionally of a given length."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be an array of real numbers: {exc}") from None
+    arr = real_array(name, value)
     if arr.ndim != 1:
         raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
     if length is not None and arr.shape[0] != length:
@@ -68,10 +65,42 @@ def finite_vector(name: str, value: object, length: int | None = None) -> np.nda
 
 def finite_times(name: str, value: object) -> np.ndarray:
     """Return ``value`` as a finite float64 array of any shape (times or positions)."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be real numbers: {exc}") from None
+    arr = real_array(name, value)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite")
     return arr
+
+
+def real_array(name: str, value: object) -> np.ndarray:
+    """Return ``value`` as a float64 array, refusing anything that is not real numbers.
+
+    Complex numbers (even with a zero imaginary part), booleans, strings, bytes and
+    arbitrary objects are refused with a ``ValueError`` naming ``name``, instead of
+    numpy's silent casts (a complex state would lose its imaginary part with a mere
+    warning; ``True`` would become 1.0; ``"1"`` would parse). Integers and floats of any
+    width are accepted; so are objects that are ``numbers.Real`` (``Fraction``, mpmath's
+    ``mpf``), converted to the nearest float64.
+    """
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be real numbers, got a string")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be an array of real numbers: {exc}") from None
+    kind = raw.dtype.kind
+    if kind == "c":
+        raise ValueError(f"{name} must be real numbers, got complex values")
+    if kind == "b":
+        raise ValueError(f"{name} must be real numbers, got booleans")
+    if kind in "USVMm":
+        raise ValueError(f"{name} must be real numbers, got {raw.dtype} entries")
+    if kind == "O":
+        for item in raw.ravel():
+            if isinstance(item, bool) or not isinstance(item, numbers.Real):
+                raise ValueError(
+                    f"{name} must be real numbers, got an entry of type {type(item).__name__}"
+                )
+    try:
+        return np.asarray(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ValueError(f"{name} must be an array of real numbers: {exc}") from None

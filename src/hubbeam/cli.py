@@ -7,7 +7,9 @@ Commands
 ``hubbeam modes``  the modal table of a beam
 ``hubbeam compare`` hubbeam's plan against other methods (:mod:`hubbeam.compare`)
 
-Exit codes: 0 success, 1 the requested accuracy was not reached, 2 bad usage or input.
+Exit codes: 0 success, 1 the requested accuracy was not reached, 2 bad usage or input,
+130 interrupted (SIGINT, Ctrl-C), 143 terminated (SIGTERM). An interrupted or terminated
+run leaves no partial output and an earlier output as it was.
 """
 
 from __future__ import annotations
@@ -16,10 +18,12 @@ import argparse
 import functools
 import importlib.util
 import math
+import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -85,7 +89,11 @@ class Progress:
 
     def __call__(self, fraction: float, label: str) -> None:
         """Show ``label`` with the bar filled to ``fraction`` (0..1); ``fraction >= 1`` means
-        done and erases the bar, so that whatever is printed next starts on a clean line."""
+        done and erases the bar, so that whatever is printed next starts on a clean line.
+
+        Each stage is also where a signal whose exception was lost stops the run
+        (:func:`raise_if_signalled`)."""
+        raise_if_signalled()
         if not self.enabled:
             return
         if fraction >= 1.0:
@@ -435,6 +443,7 @@ def _finish(
         atomic_write_text(tmp / "beam.toml", beam_to_toml(maneuver.model.beam))
         write_figures(tmp, maneuver, samples, progress, animate)
         write_json(tmp / "maneuver.json", doc)
+        raise_if_signalled()
     progress.clear()
     print(summary(doc, headline, out))
     return 0
@@ -550,6 +559,49 @@ def _modes(args: argparse.Namespace, progress: Progress) -> int:
 # -- entry point --------------------------------------------------------------------------
 
 
+class Terminated(BaseException):
+    """Raised in the main thread when the process receives SIGTERM (exit code 143)."""
+
+
+#: Signals received during the current command (set by the handlers of
+#: :func:`_signals_as_exceptions`). CPython drops an exception raised by a signal handler
+#: while a finalizer runs ("Exception ignored in ..."); the flag makes sure such a signal
+#: still stops the run at its next stage (:func:`raise_if_signalled`).
+_RECEIVED: list[int] = []
+
+
+def raise_if_signalled() -> None:
+    """Raise the exception of a signal received earlier whose first raise was lost."""
+    if _RECEIVED:
+        raise Terminated if _RECEIVED[0] == signal.SIGTERM else KeyboardInterrupt
+
+
+@contextmanager
+def _signals_as_exceptions() -> Iterator[None]:
+    """Turn SIGTERM into :class:`Terminated` and SIGINT into ``KeyboardInterrupt``.
+
+    A batch system or ``timeout`` stops a run with SIGTERM; raised as an exception, it
+    unwinds like Ctrl-C (SIGINT), so every temporary file and directory is removed and an
+    earlier output is left as it was.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        _RECEIVED.append(signum)
+        raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+
+    _RECEIVED.clear()
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+        _RECEIVED.clear()
+
+
 def _error(message: str) -> None:
     print(f"hubbeam: error: {message}", file=sys.stderr)
 
@@ -560,9 +612,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     progress = Progress(sys.stderr)
     try:
-        code = args.func(args, progress)
+        with _signals_as_exceptions():
+            code = args.func(args, progress)
         progress.clear()
         return code
+    except Terminated:
+        progress.clear()
+        _error("terminated (SIGTERM)")
+        return 143
     except PrecisionError as exc:
         progress.clear()
         _error(str(exc))
@@ -583,6 +640,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         progress.clear()
         _error("interrupted")
         return 130
+    except Exception as exc:
+        # a library's clean-up may fail while unwinding from a signal (matplotlib's GIF
+        # writer does when stopped before its first frame): the signal decides the outcome
+        signal_exc = _interruption(exc)
+        if signal_exc is None:
+            raise
+        progress.clear()
+        if isinstance(signal_exc, Terminated):
+            _error("terminated (SIGTERM)")
+            return 143
+        _error("interrupted")
+        return 130
+
+
+def _interruption(exc: BaseException) -> BaseException | None:
+    """The SIGINT/SIGTERM exception among ``exc``'s causes and contexts, if any."""
+    seen: set[int] = set()
+    current: BaseException | None = exc
+    while current is not None and id(current) not in seen:
+        if isinstance(current, (KeyboardInterrupt, Terminated)):
+            return current
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return None
 
 
 if __name__ == "__main__":

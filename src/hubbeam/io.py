@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import secrets
 import shutil
 from collections.abc import Iterator, Mapping
@@ -40,11 +41,13 @@ __all__ = [
     "atomic_path",
     "atomic_write_text",
     "check_output_directory",
+    "listed_output_files",
     "maneuver_document",
     "output_directory",
     "read_maneuver",
     "read_state",
     "read_trajectory",
+    "remove_stale_temporaries",
     "sample_count",
     "sample_maneuver",
     "trajectory_columns",
@@ -56,6 +59,10 @@ __all__ = [
 SCHEMA = "hubbeam.maneuver"
 #: The ``schema_version`` this module writes and reads.
 SCHEMA_VERSION = 1
+#: Largest ``maneuver.json`` (bytes) read back; a record of 1000 modes is well under 1 MB.
+MAX_JSON_BYTES = 64 * 2**20
+#: Top-level fields every ``maneuver.json`` has.
+RECORD_FIELDS = ("schema", "schema_version", "beam", "modal", "maneuver", "files")
 
 #: Units of every quantity in ``maneuver.json`` and ``trajectory.csv``.
 UNITS = {
@@ -138,34 +145,109 @@ def output_directory(path: str | Path, *, force: bool = False) -> Iterator[Path]
     target = Path(path)
     check_output_directory(target, force)
     target.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(target)
     tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
     tmp.mkdir()
     try:
         yield tmp
         check_output_directory(target, force)
-        if target.exists():
-            old = target.with_name(f".{target.name}.old-{secrets.token_hex(4)}")
-            os.replace(target, old)
+        old = None
+        with _signals_deferred():
+            if target.exists():
+                old = target.with_name(f".{target.name}.old-{os.getpid()}-{secrets.token_hex(4)}")
+                os.replace(target, old)
             os.replace(tmp, target)
+        if old is not None:
             shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, target)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+@contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back while a block runs (the two renames of a replacement).
+
+    A signal that arrives meanwhile is delivered when the block ends, so an interrupted
+    run leaves either the earlier output or the new one in place, never neither.
+    """
+    import signal
+
+    held = {signal.SIGINT, signal.SIGTERM}
+    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not on POSIX
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def remove_stale_temporaries(path: str | Path) -> list[Path]:
+    """Remove the temporary directories that dead processes left next to ``path``.
+
+    :func:`output_directory` builds ``path`` in ``.NAME.tmp-PID-XXXXXXXX`` (and moves an
+    output it replaces to ``.NAME.old-PID-XXXXXXXX``). A process killed hard (SIGKILL, a
+    power cut) cannot remove them; the next run into the same place does, for every PID
+    that no longer runs. Entries of live processes and anything not matching these names
+    exactly are left alone.
+
+    Returns
+    -------
+    list of Path
+        The directories removed.
+    """
+    target = Path(path)
+    pattern = re.compile(rf"\.{re.escape(target.name)}\.(?:tmp|old)-(\d+)-[0-9a-f]{{8}}")
+    removed: list[Path] = []
+    try:
+        siblings = list(target.parent.iterdir())
+    except OSError:
+        return removed
+    for entry in siblings:
+        match = pattern.fullmatch(entry.name)
+        if match is None or entry.is_symlink() or not entry.is_dir():
+            continue
+        if _process_alive(int(match.group(1))):
+            continue
+        shutil.rmtree(entry, ignore_errors=True)
+        removed.append(entry)
+    return removed
+
+
+def _process_alive(pid: int) -> bool:
+    """Whether a process with this id runs (on this machine)."""
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True  # it exists (or cannot be probed): leave its files alone
+    return True
+
+
 def check_output_directory(path: str | Path, force: bool = False) -> None:
     """Raise :class:`OutputExistsError` unless ``path`` may be written as an output directory.
 
-    It may if it does not exist, or, with ``force``, if it is an empty directory or a
-    previous output (it holds a ``maneuver.json``). Even with ``force``, a directory with
-    other content, or one holding the current directory, is never replaced: a mistyped
+    It may if it does not exist, or, with ``force``, if it is an empty directory or provably
+    an earlier hubbeam output: a real directory (not a symbolic link) whose ``maneuver.json``
+    is a valid record of this schema, and which holds nothing but that record and the
+    regular files the record lists (:func:`listed_output_files`). Anything else (a user's
+    file beside a ``maneuver.json``, a ``maneuver.json`` that is not JSON or belongs to
+    another program, a subdirectory, a link) is refused, naming the foreign entries. Even
+    with ``force``, a directory holding the current directory is never replaced: a mistyped
     ``--out . --force`` must not delete anything.
     """
     target = Path(path)
-    if not target.exists():
+    if not target.exists() and not target.is_symlink():
         return
+    if target.is_symlink():
+        raise OutputExistsError(
+            f"{target} is a symbolic link; --force never replaces one: choose another --out"
+        )
     if not target.is_dir():
         raise OutputExistsError(f"{target} exists and is not a directory")
     if not force:
@@ -177,11 +259,71 @@ def check_output_directory(path: str | Path, force: bool = False) -> None:
         raise OutputExistsError(
             f"{target} is the current directory or contains it; refusing to replace it"
         )
-    if any(target.iterdir()) and not (target / "maneuver.json").is_file():
+    entries = sorted(p.name for p in target.iterdir())
+    if not entries:
+        return
+    allowed = listed_output_files(target)
+    if allowed is None:
         raise OutputExistsError(
-            f"{target} is not empty and is not a hubbeam output directory (no maneuver.json); "
-            "--force replaces only those: choose another --out"
+            f"{target} is not empty and is not a hubbeam output directory (no valid "
+            f"maneuver.json of schema '{SCHEMA}'); --force replaces only those: choose "
+            "another --out"
         )
+    foreign = [
+        name
+        for name in entries
+        if name not in allowed or (target / name).is_symlink() or not (target / name).is_file()
+    ]
+    if foreign:
+        shown = ", ".join(foreign[:10]) + (", ..." if len(foreign) > 10 else "")
+        raise OutputExistsError(
+            f"{target} holds files that are not part of its hubbeam output ({shown}); "
+            "--force replaces only an unmodified earlier output: move them or choose "
+            "another --out"
+        )
+
+
+def listed_output_files(directory: str | Path) -> set[str] | None:
+    """The names an earlier hubbeam output in ``directory`` may hold, or None if it is none.
+
+    The directory is an earlier output if its ``maneuver.json`` is a regular file holding a
+    JSON object of schema :data:`SCHEMA` and version :data:`SCHEMA_VERSION` with a ``files``
+    block of plain file names. The names returned are ``maneuver.json`` and every name that
+    block lists (nested mappings such as ``figures`` included).
+    """
+    record = Path(directory) / "maneuver.json"
+    if record.is_symlink() or not record.is_file():
+        return None
+    try:
+        if record.stat().st_size > MAX_JSON_BYTES:
+            return None
+        doc = json.loads(record.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return None
+    if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
+        return None
+    if doc.get("schema_version") != SCHEMA_VERSION or not isinstance(doc.get("files"), dict):
+        return None
+    if any(key not in doc for key in RECORD_FIELDS):
+        return None
+    names = {"maneuver.json"}
+    pending: list[object] = list(doc["files"].values())
+    while pending:
+        item = pending.pop()
+        if item is None:
+            continue
+        if isinstance(item, dict):
+            pending.extend(item.values())
+            continue
+        if not isinstance(item, str) or not _plain_name(item):
+            return None
+        names.add(item)
+    return names
+
+
+def _plain_name(name: str) -> bool:
+    """True for a file name with no directory part (``a.png``, not ``../a`` or ``d/a``)."""
+    return bool(name) and name not in (".", "..") and "/" not in name and "\\" not in name
 
 
 # -- sampling a maneuver ------------------------------------------------------------------
