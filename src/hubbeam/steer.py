@@ -17,6 +17,7 @@ import numpy as np
 
 from . import _validate as val
 from .errors import PrecisionError
+from .family import check_family, prepare
 from .flat import ModalSeries
 from .model import HubBeam
 from .precision import ArbBackend, Float64Backend, InsufficientPrecision, make_backend
@@ -387,9 +388,8 @@ def steer(
         raise ValueError("x1[0] - x0[0] (the hub angle to travel) is not finite")
     problem = Problem(model.omega, model.b, pa, pb, ta, tb)
     family = default_family(problem) if trajectory is None else trajectory
-    for attr in ("degree", "control", "state", "flat_output", "name"):
-        if not hasattr(family, attr):
-            raise TypeError(f"trajectory must provide {attr!r}; got {family!r}")
+    check_family(family)
+    family = prepare(family, model, problem)
     degree = family.degree(problem.n_modes)
     scale = max(_norm(pa), _norm(pb))
     if not np.isfinite(scale) or scale > 1e150:

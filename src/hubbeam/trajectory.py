@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import flat
+from .family import check_transition
 from .flat import ModalSeries
 from .precision import InsufficientPrecision
 
@@ -253,11 +254,16 @@ class MinimalTransition:
     """
 
     name = "minimal"
+    #: ``s`` is the regularized incomplete beta ``I_tau(m, m)``, which the multiprecision
+    #: backends build in exact rationals (``be.transition``) instead of from ``points``.
+    exact_beta = True
 
     def degree(self, n_modes: int) -> int:
+        """``4 n_modes + 3``."""
         return 4 * n_modes + 3
 
     def points(self, n_modes: int) -> np.ndarray:
+        """``2N + 2`` zeros, then ``2N + 2`` ones."""
         m = 2 * n_modes + 2
         return np.concatenate([np.zeros(m), np.ones(m)])
 
@@ -329,10 +335,10 @@ class FreeMotionBlend:
     def _parts(self, be, problem: Problem):
         sc = flat.scalars(be, problem.omega, problem.b, problem.T)
         n = problem.n_modes
-        if isinstance(self.transition, MinimalTransition):
+        if getattr(self.transition, "exact_beta", False):
             s = be.transition(2 * n + 2)  # exact rationals in the multiprecision backend
         else:
-            s = be.bernstein(self.transition.points(n))
+            s = be.bernstein(check_transition(self.transition, n))
         x0, x1, T = problem.x0, problem.x1, problem.T
         r0 = x1[0] - x1[1] * T - x0[0]
         r1 = (x1[1] - x0[1]) * T
