@@ -390,6 +390,10 @@ def family_from_name(name: str):
     match = re.fullmatch(r"free-motion-blend\(smooth\(spread=([0-9.eE+-]+)\)\)", str(name))
     if match:
         return FreeMotionBlend(SmoothTransition(float(match.group(1))))
+    if str(name).startswith("optimal("):
+        from .optimal import Optimal  # noqa: PLC0415 - cvxpy-backed, imported when asked for
+
+        return Optimal.from_name(str(name))
     raise ValueError(f"unknown trajectory family {name!r}")
 
 
