@@ -391,7 +391,7 @@ def family_from_name(name: str):
     if match:
         return FreeMotionBlend(SmoothTransition(float(match.group(1))))
     if str(name).startswith("optimal("):
-        from .optimal import Optimal  # noqa: PLC0415 - cvxpy-backed, imported when asked for
+        from .optimal import Optimal  # cvxpy-backed: imported only when asked for
 
         return Optimal.from_name(str(name))
     raise ValueError(f"unknown trajectory family {name!r}")
