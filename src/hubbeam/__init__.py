@@ -1,55 +1,131 @@
 """hubbeam: exact steering of a rotating hub with an elastic beam.
 
 An implementation of A. L. Zuev, "Control of elastic vibrations using the canonical form",
-with the paper's errata corrected, extended to hundreds of modes.
+with the paper's errata corrected (docs/theory.md section 4), extended to hundreds of modes.
 
-The public API lives here; the modules behind it may move.
+The public API is this namespace: every name in ``__all__`` is importable from here, and
+the modules behind it are reachable by their own names (``hubbeam.steering``,
+``hubbeam.simulation``, ...). Names load on first use (PEP 562), so ``import hubbeam``
+stays fast and pulls in neither scipy.integrate, scipy.special, matplotlib, python-flint
+nor cvxpy until a function that needs them is called.
 """
 
-from .beam import Beam, Modes, lab_arm
-from .bernstein import Bernstein
-from .canonical import BrunovskyForm, brunovsky
-from .errors import PrecisionError, UncontrollableError
-from .limits import fastest_slew
-from .model import HubBeam
-from .nonlinear import NonlinearMiss, nonlinear_miss, simulate_nonlinear
-from .simulate import Simulation, simulate
-from .spillover import Spillover, spillover
-from .steer import Maneuver, Verification, rest_to_rest, steer
-from .trajectory import (
-    FreeMotionBlend,
-    MinimalPolynomial,
-    MinimalTransition,
-    RobustPolynomial,
-    SmoothTransition,
-)
+from __future__ import annotations
 
-__all__ = [
-    "Beam",
-    "Bernstein",
-    "BrunovskyForm",
-    "FreeMotionBlend",
-    "HubBeam",
-    "Maneuver",
-    "MinimalPolynomial",
-    "MinimalTransition",
-    "Modes",
-    "NonlinearMiss",
-    "PrecisionError",
-    "RobustPolynomial",
-    "Simulation",
-    "SmoothTransition",
-    "Spillover",
-    "UncontrollableError",
-    "Verification",
-    "brunovsky",
-    "fastest_slew",
-    "lab_arm",
-    "nonlinear_miss",
-    "rest_to_rest",
-    "simulate",
-    "simulate_nonlinear",
-    "spillover",
-    "steer",
-]
-__version__ = "0.1.0"
+import importlib
+import sys
+import types
+from importlib import metadata as _metadata
+from typing import Any
+
+try:
+    __version__ = _metadata.version("hubbeam")
+except _metadata.PackageNotFoundError:  # pragma: no cover - run from a source tree
+    __version__ = "0+unknown"
+
+#: Public name -> module that defines it.
+_EXPORTS: dict[str, str] = {
+    # beam modal data and the model (2.1)
+    "Beam": "beam",
+    "Modes": "beam",
+    "lab_arm": "beam",
+    "HubBeam": "model",
+    "load_beam": "beamfile",
+    "beam_to_toml": "beamfile",
+    # Theorem 1
+    "BrunovskyForm": "canonical",
+    "brunovsky": "canonical",
+    "Bernstein": "bernstein",
+    # Theorem 2: steering and its extension contract
+    "Maneuver": "steer",
+    "Verification": "steer",
+    "rest_to_rest": "steer",
+    "steer": "steer",
+    "Family": "family",
+    "Transition": "family",
+    "FreeMotionBlend": "trajectory",
+    "MinimalPolynomial": "trajectory",
+    "MinimalTransition": "trajectory",
+    "RobustPolynomial": "trajectory",
+    "SmoothTransition": "trajectory",
+    "Optimal": "optimal",
+    # one result contract for every planner, one precision vocabulary
+    "Plan": "plan",
+    "check_plan": "plan",
+    "Precision": "policy",
+    # verification and analysis
+    "Simulation": "simulate",
+    "simulate": "simulate",
+    "free_response": "simulate",
+    "Spillover": "spillover",
+    "spillover": "spillover",
+    "sensitivity": "sensitivity",
+    "Sensitivity": "sensitivity",
+    "NonlinearMiss": "nonlinear",
+    "nonlinear_miss": "nonlinear",
+    "simulate_nonlinear": "nonlinear",
+    "fastest_slew": "limits",
+    # baselines
+    "MinimumEnergyControl": "gramian",
+    "minimum_energy": "gramian",
+    "ShapedControl": "shaping",
+    "shaped_rest_to_rest": "shaping",
+    "zv_shaper": "shaping",
+    "zvd_shaper": "shaping",
+    # files
+    "read_maneuver": "io",
+    "read_state": "io",
+    "read_trajectory": "io",
+    # errors
+    "PrecisionError": "errors",
+    "UncontrollableError": "errors",
+}
+
+#: Modules whose name is also a public function (``hubbeam.simulate`` is the function)
+#: are reachable as attributes under these names.
+_MODULE_ALIASES: dict[str, str] = {
+    "simulation": "simulate",
+    "steering": "steer",
+    "spillover_module": "spillover",
+    "sensitivity_module": "sensitivity",
+}
+
+
+class _Package(types.ModuleType):
+    """The package object: a submodule import never replaces a public function.
+
+    Importing a submodule binds it as an attribute of its package. Four modules share the
+    name of the function they define (``simulate``, ``steer``, ``spillover``,
+    ``sensitivity``); without this, ``import hubbeam.simulate`` anywhere would turn
+    ``hubbeam.simulate`` from the function into the module. The module stays in
+    ``sys.modules`` (``from hubbeam.simulate import simulate`` works) and under its alias
+    (``hubbeam.simulation``).
+    """
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if isinstance(value, types.ModuleType) and _EXPORTS.get(name) == name:
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    """Load a public name (or a module alias) on first access."""
+    if name in _EXPORTS:
+        module = importlib.import_module(f".{_EXPORTS[name]}", __name__)
+        value = getattr(module, name)
+        globals()[name] = value  # later accesses skip this function
+        return value
+    if name in _MODULE_ALIASES:
+        module = importlib.import_module(f".{_MODULE_ALIASES[name]}", __name__)
+        globals()[name] = module
+        return module
+    raise AttributeError(f"module 'hubbeam' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS) | set(_MODULE_ALIASES))

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.special import gammaln
 
 __all__ = [
     "Bernstein",
@@ -25,6 +24,13 @@ __all__ = [
     "from_endpoint_derivatives",
     "multiply_linear",
 ]
+
+
+def gammaln(x: object) -> np.ndarray:
+    """``log Gamma(x)``; scipy.special is imported on first use (keeps the import light)."""
+    from scipy.special import gammaln as _gammaln
+
+    return _gammaln(x)
 
 
 def elevate(c: np.ndarray) -> np.ndarray:

@@ -1,4 +1,8 @@
-"""Figures of a maneuver, drawn from plain arrays with matplotlib's Agg backend.
+"""Figures of a maneuver, drawn from plain arrays with matplotlib's Agg canvas.
+
+Figures are built with the object-oriented API (``Figure`` with a ``FigureCanvasAgg``),
+never through pyplot: importing this module leaves matplotlib's global backend and
+pyplot's figure registry as the caller had them.
 
 Every ``*_figure`` function is pure: arrays in, a :class:`matplotlib.figure.Figure` out, of
 the fixed size :data:`FIGSIZE` at :data:`DPI` (so a PNG is exactly :data:`PIXELS`).
@@ -13,12 +17,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt
+import matplotlib.patches
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .io import atomic_path
@@ -50,6 +52,7 @@ ANIMATION_PIXELS = (int(_ANIM_SIZE[0] * _ANIM_DPI), int(_ANIM_SIZE[1] * _ANIM_DP
 
 def _figure(rows: int, title: str, size: tuple[float, float] = FIGSIZE) -> tuple[Figure, list]:
     fig = Figure(figsize=size, dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     fig.suptitle(title)
     for ax in axes:
@@ -122,6 +125,7 @@ def shapes_figure(
         ``w(positions)`` at each time [m].
     """
     fig = Figure(figsize=FIGSIZE, dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
     ax = fig.subplots()
     cmap = matplotlib.colormaps["viridis"]
     span = float(times[-1] - times[0]) or 1.0
@@ -142,7 +146,6 @@ def save_figure(fig: Figure, path: str | Path) -> Path:
     p = Path(path)
     with atomic_path(p) as tmp:
         fig.savefig(tmp, format="png", dpi=fig.dpi)
-    plt.close(fig)
     return p
 
 
@@ -198,6 +201,7 @@ def save_animation(
     peak = float(np.max(np.abs(deflections)))
     scale = nice_scale(peak, length)
     fig = Figure(figsize=_ANIM_SIZE, dpi=_ANIM_DPI, layout="constrained")
+    FigureCanvasAgg(fig)
     left, right = fig.subplots(1, 2, width_ratios=(1, 1.4))
     reach = offset + length
     hub_r = max(offset, 0.08 * reach)
