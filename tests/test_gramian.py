@@ -62,7 +62,7 @@ def _random_pair(model: HubBeam, rng) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
-@pytest.mark.parametrize("precision", ["auto", "float64", "multiprecision"])
+@pytest.mark.parametrize("precision", ["auto", "float64", "exact", 192])
 def test_terminal_error_by_simulation(n, precision):
     model = HubBeam(BEAM, n)
     rng = np.random.default_rng(10 + n)
@@ -73,8 +73,10 @@ def test_terminal_error_by_simulation(n, precision):
     err = np.linalg.norm(sim.x_final - x1) / max(np.linalg.norm(x0), np.linalg.norm(x1))
     assert err <= 1e-8
     assert ctrl.terminal_error <= 1e-8
-    if precision == "multiprecision":
+    if precision == "exact":
         assert ctrl.precision.startswith("arb")
+    elif precision == 192:
+        assert ctrl.precision == "arb192"
     elif precision == "float64":
         assert ctrl.precision == "float64"
 
@@ -173,3 +175,11 @@ def test_bad_input(kwargs, word):
         gramian_van_loan(model, -1.0)
     with pytest.raises(ValueError, match="model"):
         gramian_closed_form("beam", 1.0)
+
+
+def test_deprecated_precision_spelling_still_works():
+    model = HubBeam(BEAM, 2)
+    x0, x1 = _random_pair(model, np.random.default_rng(3))
+    with pytest.warns(DeprecationWarning, match="'exact'"):
+        ctrl = minimum_energy(model, x0, x1, 0.0, 1.0, precision="multiprecision")
+    assert ctrl.precision.startswith("arb")

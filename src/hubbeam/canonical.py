@@ -60,6 +60,7 @@ import numpy as np
 from flint import arb, arb_mat, ctx, fmpq, fmpq_mat, fmpz
 
 from .errors import PrecisionError, UncontrollableError
+from .policy import parse_precision
 
 __all__ = [
     "BrunovskyForm",
@@ -742,19 +743,20 @@ def _bits_for_system(sysm: _System) -> int:
 
 
 def _check_precision(precision: object) -> str | int:
-    if isinstance(precision, str):
-        if precision in ("auto", "exact"):
-            return precision
+    """``"auto"``, ``"exact"`` or a number of bits, in the vocabulary of :mod:`hubbeam.policy`.
+
+    The form has no float64 route (``Phi`` leaves the float64 range from about 38 modes,
+    and its float64 image is :attr:`BrunovskyForm.Phi_float64`), so ``"float64"`` is refused
+    with that reason.
+    """
+    p = parse_precision(precision)
+    if p.mode == "float64":
         raise ValueError(
-            f"precision must be 'auto', 'exact' or a number of bits, got {precision!r}"
+            "precision='float64' is not a route of the Brunovsky form (its entries leave "
+            "float64's range from about 38 modes); use 'auto', 'exact' or a number of bits, "
+            "and BrunovskyForm.Phi_float64 for a float64 copy"
         )
-    if isinstance(precision, bool) or not isinstance(precision, numbers.Integral):
-        raise ValueError(
-            f"precision must be 'auto', 'exact' or a number of bits, got {precision!r}"
-        )
-    if int(precision) < 53:
-        raise ValueError(f"precision must be at least 53 bits, got {precision}")
-    return int(precision)
+    return p.bits if p.mode == "bits" else p.mode
 
 
 # -- the two routes ----------------------------------------------------------------------------

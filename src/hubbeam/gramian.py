@@ -41,6 +41,8 @@ import scipy.optimize
 from . import _validate as val
 from .errors import PrecisionError
 from .model import HubBeam
+from .policy import MAX_BITS as POLICY_MAX_BITS
+from .policy import bit_schedule, parse_precision
 
 __all__ = [
     "MinimumEnergyControl",
@@ -49,10 +51,9 @@ __all__ = [
     "minimum_energy",
 ]
 
-_PRECISIONS = ("auto", "float64", "multiprecision")
 _EPS = np.finfo(float).eps
-#: Highest working precision tried by the multiprecision route [bits].
-MAX_BITS = 16384
+#: Highest working precision tried by the multiprecision route [bits] (hubbeam.policy).
+MAX_BITS = POLICY_MAX_BITS
 
 
 # -- the Gramian: Van Loan (float64) and closed form ---------------------------------------
@@ -376,7 +377,7 @@ def minimum_energy(
     t0: float,
     t1: float,
     *,
-    precision: str = "auto",
+    precision: str | int = "auto",
     rtol: float = 1e-9,
 ) -> MinimumEnergyControl:
     """The control of least ``int v^2 dt`` steering from ``x0`` at ``t0`` to ``x1`` at ``t1``.
@@ -389,12 +390,13 @@ def minimum_energy(
         Start and target states.
     t0, t1 : float
         Start and end times, ``t1 > t0`` [s].
-    precision : {"auto", "float64", "multiprecision"}
-        ``"float64"``: Van Loan ``expm`` and an LU solve, the textbook route (returned even if
-        inaccurate; see ``terminal_error``). ``"multiprecision"``: the closed-form Gramian in arb
-        at as many bits as the solve needs. ``"auto"``: float64 if its predicted terminal error
-        (from the closed-form Gramian, with a rounding bound) is below ``rtol``, else
-        multiprecision.
+    precision : {"auto", "float64", "exact"} or int
+        In the vocabulary of :mod:`hubbeam.policy`. ``"float64"``: Van Loan ``expm`` and an LU
+        solve, the textbook route (returned even if inaccurate; see ``terminal_error``).
+        ``"exact"``: the closed-form Gramian in arb at as many bits as the solve needs (an
+        int: that many bits, once). ``"auto"``: float64 if its predicted terminal error
+        (from the closed-form Gramian, with a rounding bound) is below ``rtol``, else as
+        ``"exact"``.
     rtol : float
         Relative terminal accuracy that ``"auto"`` asks of float64, in ``(0, 1)``.
 
@@ -417,8 +419,7 @@ def minimum_energy(
     t1 = val.real_float("t1", t1)
     if not t1 > t0:
         raise ValueError(f"t1 must be greater than t0, got t0={t0}, t1={t1}")
-    if precision not in _PRECISIONS:
-        raise ValueError(f"precision must be one of {_PRECISIONS}, got {precision!r}")
+    prec = parse_precision(precision)
     rtol = val.real_float("rtol", rtol)
     if not 0.0 < rtol < 1.0:
         raise ValueError(f"rtol must lie in (0, 1), got {rtol}")
@@ -429,7 +430,7 @@ def minimum_energy(
     mu = None
     prec_name = "float64"
     err = math.inf
-    if precision in ("auto", "float64"):
+    if prec.allows_float64:
         W, Phi = gramian_van_loan(model, T)
         r = x1 - Phi @ x0
         try:
@@ -446,20 +447,19 @@ def minimum_energy(
         bound = 4 * n * _EPS * (np.abs(scale) * (np.abs(G) @ np.abs(mu)) + np.abs(r_exact))
         size = max(float(np.linalg.norm(r_exact)), 1e-300)
         err = float(np.linalg.norm(res) + np.linalg.norm(bound)) / size
-        if precision == "auto" and not err <= rtol:
+        if prec.mode == "auto" and not err <= rtol:
             mu = None
     if mu is None:
-        bits = 128
+        schedule = [prec.bits] if prec.mode == "bits" else bit_schedule(128)
         found = None
-        while bits <= MAX_BITS:
+        for bits in schedule:
             found = _solve_arb(model.omega, scale, x0, x1, T, bits)
             if found is not None:
                 break
-            bits *= 2
         if found is None:
             raise PrecisionError(
-                f"the Gramian solve was not resolved at {MAX_BITS} bits: use fewer modes or "
-                "a longer maneuver",
+                f"the Gramian solve was not resolved at {schedule[-1]} bits: use fewer modes "
+                "or a longer maneuver",
                 reached=None,
                 requested=rtol,
             )

@@ -20,13 +20,15 @@ from .errors import PrecisionError
 from .family import check_family, prepare
 from .flat import ModalSeries
 from .model import HubBeam
+from .policy import MAX_BITS as POLICY_MAX_BITS
+from .policy import bit_schedule, parse_precision
 from .precision import ArbBackend, Float64Backend, InsufficientPrecision, make_backend
 from .trajectory import Problem, default_family, free_motion
 
 __all__ = ["Maneuver", "Verification", "rest_to_rest", "steer"]
 
-#: Largest working precision (bits) tried by ``precision="auto"``.
-MAX_BITS = 16384
+#: Largest working precision (bits) tried by ``precision="auto"`` (hubbeam.policy).
+MAX_BITS = POLICY_MAX_BITS
 #: Above this many modes ``"auto"`` goes straight to multiprecision (measured: the float64
 #: Bernstein route stays below 1e-9 only up to about this size; see benchmarks/).
 FLOAT64_MAX_MODES = 60
@@ -294,28 +296,16 @@ def _check_rtol(rtol: object) -> float:
 
 
 def _precisions(precision: object, n_modes: int, degree: int) -> list:
-    if precision == "auto":
-        start = 64 * -(-(2 * degree + 192) // 64)
-        bits = []
-        b = start
-        while b <= MAX_BITS:
-            bits.append(b)
-            b *= 2
-        return (["float64"] if n_modes <= FLOAT64_MAX_MODES else []) + bits
-    if precision == "float64":
+    """The working precisions to try, in order (``"float64"`` or a number of bits)."""
+    p = parse_precision(precision)
+    if p.mode == "float64":
         return ["float64"]
-    if precision in ("multiprecision", "arb"):
-        return _precisions("auto", 10**9, degree)
-    if isinstance(precision, str) and precision.startswith("arb") and precision[3:].isdigit():
-        return _precisions(int(precision[3:]), n_modes, degree)
-    if isinstance(precision, int | np.integer) and not isinstance(precision, bool):
-        if not 53 <= int(precision) <= 1 << 20:
-            raise ValueError(f"precision in bits must lie in [53, 2**20], got {precision}")
-        return [int(precision)]
-    raise ValueError(
-        f"precision must be 'auto', 'float64', 'multiprecision', 'arbNNN' or a number of bits, "
-        f"got {precision!r}"
-    )
+    if p.mode == "bits":
+        return [p.bits]
+    bits = bit_schedule(2 * degree + 192)
+    if p.mode == "auto" and n_modes <= FLOAT64_MAX_MODES:
+        return ["float64", *bits]
+    return bits
 
 
 def steer(
@@ -344,10 +334,11 @@ def steer(
         Required terminal accuracy, relative to ``max(|x0|, |x1|)`` with the start angle
         taken off both states, verified by an independent simulation. In ``(0, 1)``;
         default 1e-9.
-    precision : {"auto", "float64", "multiprecision"} or int, optional
-        Working precision of the plan: ``"auto"`` tries float64 and then ball arithmetic
-        with more and more bits until the verified error meets ``rtol``; an int forces that
-        many bits. The returned functions always evaluate in float64.
+    precision : {"auto", "float64", "exact"} or int, optional
+        Working precision of the plan, in the vocabulary of :mod:`hubbeam.policy`:
+        ``"auto"`` tries float64 and then ball arithmetic with more and more bits until the
+        verified error meets ``rtol``; ``"exact"`` skips float64; an int (or ``"arbNNN"``)
+        forces that many bits. The returned functions always evaluate in float64.
     trajectory : object, optional
         A flat-output family (:class:`~hubbeam.trajectory.MinimalPolynomial`,
         :class:`~hubbeam.trajectory.FreeMotionBlend` or your own). Default: the paper's
