@@ -568,3 +568,46 @@ def test_sigterm_exit_code_of_a_real_process(tmp_path):
     assert proc.returncode == 143, err
     assert "terminated" in err and "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+# -- maneuver.json read back: the record obeys the command line's own limits -------------
+
+
+@pytest.mark.parametrize("trajectory", ["paper", "smooth", "robust"])
+def test_records_of_every_trajectory_read_back(tmp_path, trajectory):
+    out = tmp_path / "o"
+    assert call("slew", "--modes", "1", "--trajectory", trajectory, "--out", str(out)) == 0
+    rec = read_maneuver(out)
+    assert (
+        rec.trajectory == json.loads((out / "maneuver.json").read_text())["maneuver"]["trajectory"]
+    )
+    assert rec.replan().trajectory.name == rec.trajectory
+
+
+def test_record_beyond_the_modes_the_cli_accepts_is_refused(tmp_path, monkeypatch):
+    """read_maneuver asks the parser of ``hubbeam slew`` what ``--modes`` accepts, so a
+    bound set there (issue 16, item 5) holds for records too, whatever its value."""
+    import argparse
+
+    from hubbeam.io import InputFileError
+
+    out = tmp_path / "o"
+    assert call("slew", "--modes", "2", "--out", str(out)) == 0
+    read_maneuver(out)
+    real = cli.build_parser
+
+    def at_most_one(text):
+        if int(text) > 1:
+            raise argparse.ArgumentTypeError(f"at most 1, got {text!r}")
+        return int(text)
+
+    def bounded_parser(argv=None):
+        parser = real(argv)
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                action.choices["slew"]._option_string_actions["--modes"].type = at_most_one
+        return parser
+
+    monkeypatch.setattr(cli, "build_parser", bounded_parser)
+    with pytest.raises(InputFileError, match=r"modal\.n_modes = 2 is beyond what 'hubbeam slew"):
+        read_maneuver(out)

@@ -6,9 +6,11 @@ so these tests do not depend on the planner; tests/test_cli.py checks the real t
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
@@ -47,7 +49,7 @@ class FakeManeuver:
     t0: float
     t1: float
     amplitude: float = 1.0
-    trajectory: str = "fake-sine"
+    trajectory: str = "free-motion-blend(minimal)"  # a known name: read_maneuver checks it
     plan_time: float = 0.0
 
     @property
@@ -413,7 +415,7 @@ def test_maneuver_json_round_trip(tmp_path):
     np.testing.assert_array_equal(rec.x0, m.x0)
     np.testing.assert_array_equal(rec.x1, m.x1)
     assert (rec.t0, rec.t1) == (0.25, 1.75)
-    assert rec.trajectory == "fake-sine"
+    assert rec.trajectory == "free-motion-blend(minimal)"
     assert rec.results == doc["results"]
     assert rec.verification["rtol"] == 1e-9
 
@@ -507,3 +509,207 @@ def test_state_errors_name_file_and_key(tmp_path, model, obj, words):
         read_state(p, model)
     assert str(info.value).startswith(str(p))
     assert words in str(info.value)
+
+
+# -- maneuver.json that contradicts itself (issue 16, items 4 and 5) ----------------------
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.fixture(scope="module")
+def real_records(tmp_path_factory):
+    """Genuine records written by ``hubbeam slew`` and ``hubbeam steer`` (2 modes)."""
+    from hubbeam import cli
+
+    base = tmp_path_factory.mktemp("records")
+    slew, steer = base / "slew", base / "steer"
+    assert cli.main(["slew", "--modes", "2", "--out", str(slew)]) == 0
+    start, end = EXAMPLES / "vibrating_start.json", EXAMPLES / "moving_end.json"
+    args = ["steer", "--from", str(start), "--to", str(end), "--t0", "0.5", "--time", "1.5"]
+    assert cli.main([*args, "--modes", "2", "--out", str(steer)]) == 0
+    return {
+        "slew": json.loads((slew / "maneuver.json").read_text()),
+        "steer": json.loads((steer / "maneuver.json").read_text()),
+    }
+
+
+def tampered(tmp_path, doc, edit):
+    doc = json.loads(json.dumps(doc))  # a deep copy
+    edit(doc)
+    p = tmp_path / "maneuver.json"
+    p.write_text(json.dumps(doc, indent=2))  # NaN allowed: a hand edit may write it
+    return p
+
+
+def refused(p) -> str:
+    with pytest.raises(InputFileError) as info:
+        read_maneuver(p)
+    message = str(info.value)
+    assert message.startswith(f"{p}: "), message
+    return message
+
+
+def test_genuine_records_read_back_with_every_check(tmp_path, real_records):
+    for command, doc in real_records.items():
+        rec = read_maneuver(tampered(tmp_path, doc, lambda d: None))
+        assert rec.model.n_modes == 2 and rec.document["command"] == command
+        np.testing.assert_array_equal(rec.x1, doc["maneuver"]["x1"])
+
+
+def _double_ei(d):
+    d["beam"]["EI"] *= 2
+
+
+def _double_ei_consistently(d):  # wave_speed updated too: only the modal block disagrees
+    d["beam"]["EI"] *= 2
+    d["beam"]["wave_speed"] = math.sqrt(d["beam"]["EI"] / d["beam"]["rho"])
+
+
+def _move_x1(d):
+    d["maneuver"]["x1"][0] += 0.5
+
+
+def _stretch_duration(d):
+    d["maneuver"]["duration"] *= 1.5
+
+
+def _fail_verification(d):
+    d["verification"]["terminal_error"] = 10 * d["verification"]["rtol"]
+
+
+def _set(block, key, value):
+    def edit(d):
+        d[block][key] = value
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    ("edit", "words"),
+    [
+        # the six tamperings of issue 16, item 4
+        (_double_ei, "beam.wave_speed = "),
+        (_double_ei_consistently, "modal.omega[0] = "),
+        (_move_x1, "maneuver.end.theta = 1.5707963267948966 contradicts maneuver.x1"),
+        (_stretch_duration, "maneuver.duration = 3.0 contradicts maneuver.t1 - maneuver.t0"),
+        (_fail_verification, "verification.terminal_error = 1e-08 exceeds verification.rtol"),
+        (_set("maneuver", "trajectory", "bogus"), "maneuver.trajectory: unknown"),
+        (_set("modal", "n_modes", 4.9), "modal.n_modes must be an integer, got 4.9"),
+        # item 5: names and sizes that would exhaust memory or time
+        (
+            _set("maneuver", "trajectory", "free-motion-blend(smooth(spread=1e6))"),
+            "'free-motion-blend(smooth(spread=1e6))': spread 1e+06 exceeds 16",
+        ),
+        (
+            _set("maneuver", "trajectory", "robust-polynomial(order=9)"),
+            "maneuver.trajectory: 'robust-polynomial(order=9)': order 9 exceeds 8",
+        ),
+        (_set("modal", "n_modes", 10**9), "modal.n_modes must be <= "),
+        # more of the same kinds
+        (_set("modal", "n_modes", True), "modal.n_modes must be an integer"),
+        (_set("modal", "n_modes", "2"), "modal.n_modes must be an integer"),
+        (_set("modal", "n_modes", 3), "maneuver.x0"),
+        (_set("beam", "EI", float("nan")), "beam.EI must be finite"),
+        (_set("beam", "EI", "18.4"), "beam.EI must be a real number"),
+        (_set("beam", "rho", -1.0), "beam.rho must be positive"),
+        (_set("beam", "hub_inertia", None), "beam.total_inertia = "),
+        (_set("beam", "name", ""), "beam.name must be a non-empty string"),
+        (_set("maneuver", "trajectory", None), "maneuver.trajectory"),
+        (_set("maneuver", "trajectory", 7), "maneuver.trajectory: must be a family name"),
+        (_set("maneuver", "trajectory", "optimal(no-such-thing)"), "maneuver.trajectory: "),
+        (_set("maneuver", "t1", 0.0), "maneuver.t1 = 0.0 is not later than maneuver.t0"),
+        (_set("maneuver", "x1", [1.0] * 5), "maneuver.x1: x1 must have length 6"),
+        (_set("verification", "rtol", 1.5), "verification.rtol = 1.5 must lie in (0, 1)"),
+        (_set("verification", "rtol", 0.0), "verification.rtol = 0.0 must lie in (0, 1)"),
+        (_set("verification", "terminal_error", -1.0), "verification.terminal_error = -1.0"),
+        (_set("verification", "terminal_error", None), "verification.terminal_error must be"),
+        (lambda d: d["modal"]["coupling"].reverse(), "modal.coupling[0] = "),
+        (lambda d: d["modal"].pop("omega"), "missing field 'omega' (modal.omega)"),
+        (lambda d: d["modal"]["omega"].append(1.0), "modal.omega must have length 2"),
+        (lambda d: d["maneuver"]["end"]["q"].append(0.0), "maneuver.end.q must have length 2"),
+        (lambda d: d["maneuver"]["start"].update(theta_deg=1.0), "maneuver.start.theta_deg"),
+        (lambda d: d.update(modal=[]), "modal must be a JSON object"),
+        (lambda d: d["maneuver"]["x1"].__setitem__(5, False), "maneuver.x1[5] must be a number"),
+        (lambda d: d["maneuver"]["end"]["q"].__setitem__(1, False), "maneuver.end.q[1] must be"),
+        (lambda d: d["modal"]["tip"].__setitem__(0, True), "modal.tip[0] must be a number"),
+        (lambda d: d["inputs"].update(modes=3), "inputs.modes = 3 contradicts modal.n_modes"),
+        (lambda d: d["inputs"].update(rtol=1e-6), "inputs.rtol = 1e-06 contradicts"),
+        (lambda d: d["inputs"].update(time=3.0), "inputs.time = 3.0 contradicts"),
+    ],
+)
+def test_read_maneuver_refuses_a_record_that_contradicts_itself(
+    tmp_path, real_records, edit, words
+):
+    message = refused(tampered(tmp_path, real_records["slew"], edit))
+    assert words in message, message
+
+
+def _leaves(obj, path=()):
+    """(path, value) of every number in a JSON tree."""
+    if isinstance(obj, dict):
+        for key, value in obj.items():
+            yield from _leaves(value, (*path, key))
+    elif isinstance(obj, list):
+        for i, value in enumerate(obj):
+            yield from _leaves(value, (*path, i))
+    elif isinstance(obj, int | float) and not isinstance(obj, bool):
+        yield path, obj
+
+
+#: Numbers of a record that read_maneuver cannot check without replanning (the results, the
+#: verification's diagnostics) or that are the user's own words (inputs other than those
+#: that repeat a field of the record).
+_UNCHECKED = {"results", "files", "units", "inputs"}
+_UNCHECKED_VERIFICATION = {"absolute_error", "scale", "simulator_error", "attempts"}
+
+
+@pytest.mark.parametrize("command", ["slew", "steer"])
+def test_every_checked_number_of_a_record_is_tamper_evident(tmp_path, real_records, command):
+    """Changing any one number of beam, modal, maneuver or verification.rtol by one part
+    in a million (or a zero to 1e-6) is refused; the message names a field."""
+    doc = real_records[command]
+    leaves = [
+        (path, value)
+        for path, value in _leaves(doc)
+        if path[0] not in _UNCHECKED
+        and not (path[0] == "verification" and path[1] in _UNCHECKED_VERIFICATION)
+        and path != ("verification", "terminal_error")  # a smaller error is no contradiction
+    ]
+    assert len(leaves) > 40
+    for path, value in leaves:
+
+        def edit(d, path=path, value=value):
+            obj = d
+            for key in path[:-1]:
+                obj = obj[key]
+            obj[path[-1]] = value * (1 + 1e-6) if value else 1e-6
+
+        message = refused(tampered(tmp_path, doc, edit))
+        assert re.search(
+            r": (schema_version |(maneuver|modal|beam|verification|inputs)\.)", message
+        ), message
+
+
+def test_replan_never_falls_back_to_the_default_family(tmp_path, real_records):
+    rec = read_maneuver(tampered(tmp_path, real_records["slew"], lambda d: None))
+    bogus = dataclasses.replace(rec, trajectory="bogus")
+    with pytest.raises(ValueError, match="unknown trajectory family 'bogus'"):
+        bogus.replan()
+    huge = dataclasses.replace(rec, trajectory="free-motion-blend(smooth(spread=1e6))")
+    with pytest.raises(ValueError, match="spread 1e\\+06 exceeds 16"):
+        huge.replan()
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "minimal-polynomial",
+        "free-motion-blend(minimal)",
+        "free-motion-blend(smooth(spread=2))",
+        "free-motion-blend(smooth(spread=16))",
+        "robust-polynomial(order=8)",
+    ],
+)
+def test_every_family_within_bounds_reads_back(tmp_path, real_records, name):
+    p = tampered(tmp_path, real_records["slew"], _set("maneuver", "trajectory", name))
+    assert read_maneuver(p).trajectory == name

@@ -627,16 +627,47 @@ def _family_name(family: object) -> str | None:
     return str(getattr(family, "name", type(family).__name__))
 
 
+#: Largest ``SmoothTransition.spread`` a record may name: its transition has degree
+#: ``ceil(spread (4N + 4)) - 1``, so a tampered ``spread=1e6`` would ask for petabytes.
+_MAX_RECORD_SPREAD = 16.0
+#: Largest ``RobustPolynomial.order`` a record may name (degree ``4 order N + 3``).
+_MAX_RECORD_ORDER = 8
+
+
 def _family(name: str | None) -> object:
-    """The flat-output family of ``hubbeam.trajectory`` called ``name`` (None: the default)."""
-    from .trajectory import family_from_name
+    """The flat-output family of ``hubbeam.trajectory`` called ``name`` (None: the default).
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (never silently the default family), a name whose parameters
+        exceed :data:`_MAX_RECORD_SPREAD` or :data:`_MAX_RECORD_ORDER`, or an ``optimal(...)``
+        name that :mod:`hubbeam.optimal` cannot build (or that module missing).
+    """
+    from .trajectory import FreeMotionBlend, RobustPolynomial, SmoothTransition, family_from_name
 
     if name is None:
         return None
+    if not isinstance(name, str):
+        raise ValueError(f"must be a family name (a string), got {name!r}")
     try:
-        return family_from_name(name)
+        family = family_from_name(name)
     except ValueError:
-        return None
+        raise  # family_from_name names the family
+    except Exception as exc:  # optimal(...) is delegated: any failure there is a bad name
+        raise ValueError(f"{name!r} cannot be built: {type(exc).__name__}: {exc}") from None
+    transition = family.transition if isinstance(family, FreeMotionBlend) else None
+    if isinstance(transition, SmoothTransition) and not transition.spread <= _MAX_RECORD_SPREAD:
+        raise ValueError(
+            f"{name!r}: spread {transition.spread:g} exceeds {_MAX_RECORD_SPREAD:g} "
+            "(a record never needs more; larger spreads exhaust memory)"
+        )
+    if isinstance(family, RobustPolynomial) and not family.order <= _MAX_RECORD_ORDER:
+        raise ValueError(
+            f"{name!r}: order {family.order} exceeds {_MAX_RECORD_ORDER} "
+            "(a record never needs more; larger orders exhaust memory)"
+        )
+    return family
 
 
 def write_json(path: str | Path, document: Mapping[str, Any]) -> None:
@@ -662,7 +693,8 @@ class ManeuverRecord:
     t0, t1 : float
         Start and end times [s].
     trajectory : str or None
-        Name of the flat-output family used.
+        Name of the flat-output family used (:func:`read_maneuver` has checked that it is
+        known and within bounds; None, only in a record built by hand, means the default).
     """
 
     document: dict[str, Any]
@@ -689,13 +721,18 @@ class ManeuverRecord:
 
         Keyword arguments override those of the original plan (``rtol``, ``precision``,
         ``trajectory``).
+
+        Raises
+        ------
+        ValueError
+            If :attr:`trajectory` names no known family or one beyond the bounds
+            :func:`read_maneuver` enforces (never silently the default family).
         """
         from .steer import steer
 
-        args: dict[str, Any] = {
-            "rtol": float(self.verification["rtol"]),
-            "trajectory": _family(self.trajectory),
-        }
+        args: dict[str, Any] = {"rtol": float(self.verification["rtol"])}
+        if "trajectory" not in kw:
+            args["trajectory"] = _family(self.trajectory)
         args.update(kw)
         return steer(self.model, self.x0, self.x1, self.t0, self.t1, **args)
 
@@ -718,7 +755,12 @@ def read_maneuver(path: str | Path) -> ManeuverRecord:
     Raises
     ------
     InputFileError
-        If the file is missing, not JSON, of another schema or version, or incomplete.
+        If the file is missing, not JSON, of another schema or version, or incomplete; or if
+        the record contradicts itself (:func:`_check_consistency`: its modal data are not
+        those of its beam, ``x0``/``x1`` disagree with ``start``/``end``, ``duration`` with
+        ``t1 - t0``, the verified error exceeds ``rtol``, ...) or names an unknown
+        trajectory family, or sizes beyond what ``hubbeam slew`` accepts. The message names
+        the file and the field.
     """
     p = Path(path)
     if p.is_dir():
@@ -732,34 +774,343 @@ def read_maneuver(path: str | Path) -> ManeuverRecord:
             f"(this hubbeam reads version {SCHEMA_VERSION})"
         )
     try:
-        b = doc["beam"]
-        beam = Beam(
-            length=b["length"],
-            EI=b["EI"],
-            rho=b["rho"],
-            offset=b["offset"],
-            hub_inertia=b["hub_inertia"],
-            name=b["name"],
-        )
-        model = HubBeam(beam, int(doc["modal"]["n_modes"]))
-        m = doc["maneuver"]
-        float(doc["verification"]["rtol"])  # needed by replan
-        x0 = model.check_state(m["x0"], "x0")
-        x1 = model.check_state(m["x1"], "x1")
+        beam = _record_beam(p, doc)
+        n = _record_modes(p, _field(p, doc, "modal.n_modes"))
+        try:
+            model = HubBeam(beam, n)
+        except ValueError as exc:
+            raise InputFileError(f"{p}: beam with modal.n_modes = {n}: {exc}") from None
+        x0 = _record_state(p, doc, model, "x0")
+        x1 = _record_state(p, doc, model, "x1")
+        t0 = _record_real(p, doc, "maneuver.t0")
+        t1 = _record_real(p, doc, "maneuver.t1")
+        trajectory = _field(p, doc, "maneuver.trajectory")
+        try:
+            if trajectory is None:  # every record names the family it was planned with
+                raise ValueError("must be a family name (a string), got null")
+            _family(trajectory)
+        except ValueError as exc:
+            raise InputFileError(f"{p}: maneuver.trajectory: {exc}") from None
+        _check_consistency(p, doc, model, x0, x1, t0, t1)
         return ManeuverRecord(
             document=doc,
             beam=beam,
             model=model,
             x0=x0,
             x1=x1,
-            t0=float(m["t0"]),
-            t1=float(m["t1"]),
-            trajectory=m.get("trajectory"),
+            t0=t0,
+            t1=t1,
+            trajectory=trajectory,
         )
+    except InputFileError:
+        raise
     except KeyError as exc:
         raise InputFileError(f"{p}: missing field {exc}") from None
     except (TypeError, ValueError) as exc:
         raise InputFileError(f"{p}: invalid content: {exc}") from None
+
+
+#: Relative tolerance between a redundant field of ``maneuver.json`` and its value
+#: recomputed from the primary fields (``beam`` parameters, ``x0``, ``x1``, ``t0``, ``t1``).
+#: JSON round-trips every float exactly (``json.dumps`` writes ``repr``, the shortest string
+#: that parses back to the same double), so the only differences a genuine record can show
+#: are those of recomputing derived values (``omega = sqrt(EI/rho) (B_j/l)^2``, the roots by
+#: Newton's method, ``q = xi/omega``) with another numpy or libm: a few ulps, about 1e-15.
+#: 1e-9 leaves six orders of margin for that, and is still far below any tampering that
+#: matters (a doubled EI moves omega by 41%) and below every rtol the planner accepts.
+_RECORD_RTOL = 1e-9
+
+
+def _field(p: Path, doc: Mapping[str, Any], name: str) -> Any:
+    """``doc[a][b]...`` for ``name = "a.b..."``, or an InputFileError naming the field."""
+    obj: Any = doc
+    seen: list[str] = []
+    for key in name.split("."):
+        if not isinstance(obj, dict):
+            where = ".".join(seen)
+            raise InputFileError(f"{p}: {where} must be a JSON object, got {obj!r:.60}")
+        if key not in obj:
+            raise InputFileError(f"{p}: missing field '{key}' ({name})")
+        obj = obj[key]
+        seen.append(key)
+    return obj
+
+
+def _record_real(p: Path, doc: Mapping[str, Any], name: str) -> float:
+    """The field ``name`` as a finite float (not a bool, string or null)."""
+    from . import _validate as val
+
+    try:
+        return val.real_float(name, _field(p, doc, name))
+    except ValueError as exc:
+        raise InputFileError(f"{p}: {exc}") from None
+
+
+def _record_vector(p: Path, value: object, name: str, length: int) -> np.ndarray:
+    """``value`` as a finite float vector of ``length`` entries, or an InputFileError."""
+    from . import _validate as val
+
+    _json_numbers(p, value, name)
+    try:
+        return val.finite_vector(name, value, length)
+    except ValueError as exc:
+        raise InputFileError(f"{p}: {exc}") from None
+
+
+def _json_numbers(p: Path, value: object, name: str) -> None:
+    """Refuse a JSON list that mixes booleans with numbers (numpy would read ``[0.5, true]``
+    as ``[0.5, 1.0]``); other wrong types are left to the array checks, which name them."""
+    if isinstance(value, list):
+        for i, item in enumerate(value):
+            if isinstance(item, bool):
+                raise InputFileError(f"{p}: {name}[{i}] must be a number, got {item!r}")
+
+
+def _record_state(p: Path, doc: Mapping[str, Any], model: HubBeam, key: str) -> np.ndarray:
+    """``maneuver.x0`` or ``maneuver.x1``: ``2N + 2`` finite numbers."""
+    name = f"maneuver.{key}"
+    value = _field(p, doc, name)
+    _json_numbers(p, value, name)
+    try:
+        return model.check_state(value, key)
+    except ValueError as exc:
+        raise InputFileError(f"{p}: {name}: {exc}") from None
+
+
+def _record_beam(p: Path, doc: Mapping[str, Any]) -> Beam:
+    """The beam of the ``beam`` block; each parameter checked, the error naming it."""
+    from . import _validate as val
+
+    b = _field(p, doc, "beam")
+    values: dict[str, Any] = {}
+    for key in ("length", "EI", "rho", "offset", "hub_inertia", "name"):
+        value = _field(p, doc, f"beam.{key}")
+        try:
+            if key == "name":
+                if not isinstance(value, str) or not value.strip():
+                    raise ValueError(f"beam.name must be a non-empty string, got {value!r}")
+            elif key == "offset":
+                value = val.nonnegative_float("beam.offset", value)
+            elif not (key == "hub_inertia" and value is None):
+                value = val.positive_float(f"beam.{key}", value)
+        except ValueError as exc:
+            raise InputFileError(f"{p}: {exc}") from None
+        values[key] = value
+    try:
+        beam = Beam(**values)
+    except ValueError as exc:
+        raise InputFileError(f"{p}: beam: {exc}") from None
+    derived = {
+        "mass": (beam.mass, "beam.rho * beam.length"),
+        "wave_speed": (beam.wave_speed, "sqrt(beam.EI / beam.rho)"),
+        "total_inertia": (beam.total_inertia, "beam.hub_inertia + rho int (x + offset)^2"),
+    }
+    for key, (expected, source) in derived.items():
+        if key in b:
+            _agree(p, f"beam.{key}", b[key], expected, source)
+    return beam
+
+
+def _record_modes(p: Path, value: object) -> int:
+    """``modal.n_modes``: an integer (not 4.9, not true, not "4") that ``hubbeam slew``
+    would accept for ``--modes`` (and within the library's :data:`_validate.MAX_MODES`).
+    """
+    from . import _validate as val
+
+    try:
+        n = val.count("modal.n_modes", value)
+    except ValueError as exc:
+        raise InputFileError(f"{p}: {exc}") from None
+    accepts = _cli_modes_type()
+    if accepts is not None:
+        try:
+            accepts(str(n))
+        except Exception as exc:  # argparse.ArgumentTypeError, or whatever the type raises
+            raise InputFileError(
+                f"{p}: modal.n_modes = {n} is beyond what 'hubbeam slew --modes' accepts: {exc}"
+            ) from None
+    return n
+
+
+def _cli_modes_type() -> Any:
+    """The ``type`` of ``hubbeam slew --modes`` (whatever bound the command line sets), or
+    None if it cannot be found. Looked up in the parser so that the record obeys the same
+    limit as the command that writes it, without a second copy of that number.
+    """
+    import argparse
+
+    try:
+        from .cli import build_parser
+
+        parser = build_parser(["slew"])
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                slew = action.choices["slew"]
+                return slew._option_string_actions["--modes"].type
+    except Exception:  # pragma: no cover - a broken CLI must not stop reading records
+        return None
+    return None  # pragma: no cover
+
+
+def _agree(
+    p: Path,
+    name: str,
+    given: object,
+    expected: object,
+    source: str,
+    floor: float = 0.0,
+) -> None:
+    """Raise an InputFileError unless ``given`` equals ``expected`` within :data:`_RECORD_RTOL`.
+
+    ``given`` is a field of the record (a number, a list or null), ``expected`` its value
+    recomputed from ``source``. Each entry is compared relative to its own size (or to
+    ``floor``, for a value that is a difference of larger ones); the smallest normal float
+    is the absolute floor, so that a quotient in the subnormal range cannot fail on one ulp.
+    """
+    from . import _validate as val
+
+    if expected is None or given is None:
+        if given is not expected:
+            raise InputFileError(
+                f"{p}: {name} = {given!r} contradicts {source} (recomputed {expected!r})"
+            )
+        return
+    e = np.ravel(np.asarray(expected, dtype=float))
+    scalar = np.ndim(expected) == 0
+    try:
+        if scalar:
+            g = np.array([val.real_float(name, given)])
+        else:
+            _json_numbers(p, given, name)
+            g = val.finite_vector(name, given, e.size)
+    except ValueError as exc:
+        raise InputFileError(f"{p}: {exc}") from None
+    tol = _RECORD_RTOL * np.maximum(np.maximum(np.abs(g), np.abs(e)), floor)
+    with np.errstate(over="ignore"):  # 1e308 against -1e308: inf, which fails as it should
+        bad = np.flatnonzero(~(np.abs(g - e) <= np.maximum(tol, np.finfo(float).tiny)))
+    if bad.size:
+        i = int(bad[0])
+        where = name if scalar else f"{name}[{i}]"
+        raise InputFileError(
+            f"{p}: {where} = {float(g[i])!r} contradicts {source} (recomputed {float(e[i])!r})"
+        )
+
+
+#: The lists of the ``modal`` block and how each is recomputed from the model.
+_MODAL_LISTS = {
+    "roots": lambda m: m.modes.roots,
+    "omega": lambda m: m.modes.frequencies,
+    "frequency_hz": lambda m: m.modes.frequencies_hz,
+    "coupling": lambda m: m.modes.coupling,
+    "tip": lambda m: m.modes.tip,
+    "root_curvature": lambda m: m.modes.root_curvature,
+}
+
+
+def _check_consistency(
+    p: Path,
+    doc: Mapping[str, Any],
+    model: HubBeam,
+    x0: np.ndarray,
+    x1: np.ndarray,
+    t0: float,
+    t1: float,
+) -> None:
+    """Refuse a record whose redundant fields contradict its primary ones.
+
+    The primary fields are the beam parameters, ``modal.n_modes``, ``maneuver.x0``/``x1``
+    and ``maneuver.t0``/``t1`` (what :meth:`ManeuverRecord.replan` uses). Checked against
+    them, within :data:`_RECORD_RTOL`: the derived beam fields (done in
+    :func:`_record_beam`); ``modal.omega`` and ``coupling`` (required) and ``roots``,
+    ``frequency_hz``, ``tip``, ``root_curvature``, ``rigid_inertia`` (if present), all
+    recomputed from the beam; ``start``/``end`` (``theta``, ``theta_deg``, ``rate`` [rad,
+    deg, rad/s], ``q = xi/omega``, ``qdot = eta``) against ``x0``/``x1``; ``t1 > t0`` and
+    ``duration = t1 - t0``; ``verification.rtol`` in (0, 1) and
+    ``0 <= terminal_error <= rtol``; and the ``inputs`` that repeat them (``modes``,
+    ``rtol``, a slew's ``time``, a steer's ``t0``/``t1``), where present. The ``inputs``
+    angles are the user's own words (degrees as typed) and the ``results`` block is not
+    recomputed here (that needs the plan: :meth:`ManeuverRecord.replan`).
+    """
+    n = model.n_modes
+    modal = _field(p, doc, "modal")
+    beam_src = "the beam block (beam.length, EI, rho, offset, hub_inertia)"
+    for key, recompute in _MODAL_LISTS.items():
+        if key in ("omega", "coupling") or key in modal:
+            _agree(p, f"modal.{key}", _field(p, doc, f"modal.{key}"), recompute(model), beam_src)
+    if "rigid_inertia" in modal:
+        _agree(
+            p,
+            "modal.rigid_inertia",
+            modal["rigid_inertia"],
+            model.rigid_inertia,
+            beam_src,
+            floor=model.beam.total_inertia or 0.0,  # J - rho sum b^2: relative to J
+        )
+
+    if not t1 > t0:
+        raise InputFileError(f"{p}: maneuver.t1 = {t1!r} is not later than maneuver.t0 = {t0!r}")
+    duration = _record_real(p, doc, "maneuver.duration")
+    _agree(p, "maneuver.duration", duration, t1 - t0, "maneuver.t1 - maneuver.t0")
+
+    for key, x in (("start", x0), ("end", x1)):
+        block = f"maneuver.{key}"
+        xname = "maneuver.x0" if key == "start" else "maneuver.x1"
+        state = _field(p, doc, block)
+        if not isinstance(state, dict):
+            raise InputFileError(f"{p}: {block} must be a JSON object")
+        theta = float(x[0])
+        expected = {
+            "theta": theta,
+            "theta_deg": math.degrees(theta),
+            "rate": float(x[1]),
+            "q": x[2::2] / model.omega,
+            "qdot": x[3::2],
+        }
+        for field, value in expected.items():
+            given = _field(p, doc, f"{block}.{field}")
+            if isinstance(value, np.ndarray):
+                given = _record_vector(p, given, f"{block}.{field}", n)
+            _agree(p, f"{block}.{field}", given, value, xname)
+
+    rtol = _record_real(p, doc, "verification.rtol")
+    if not 0.0 < rtol < 1.0:
+        raise InputFileError(f"{p}: verification.rtol = {rtol!r} must lie in (0, 1)")
+    error = _record_real(p, doc, "verification.terminal_error")
+    if not 0.0 <= error <= rtol:
+        raise InputFileError(
+            f"{p}: verification.terminal_error = {error!r} exceeds verification.rtol = "
+            f"{rtol!r}: the record claims a plan that its own verification refused"
+            if error > rtol
+            else f"{p}: verification.terminal_error = {error!r} must be >= 0"
+        )
+    verification = _field(p, doc, "verification")
+    for key in ("absolute_error", "scale", "simulator_error"):
+        if key in verification and verification[key] is not None:
+            value = _record_real(p, doc, f"verification.{key}")
+            if value < 0.0 or (key == "scale" and value == 0.0):
+                raise InputFileError(f"{p}: verification.{key} = {value!r} is out of range")
+
+    inputs = doc.get("inputs")
+    if not isinstance(inputs, dict):
+        return
+    repeated: dict[str, tuple[object, str]] = {
+        "modes": (n, "modal.n_modes"),
+        "rtol": (rtol, "verification.rtol"),
+    }
+    if doc.get("command") == "slew":
+        repeated["time"] = (t1 - t0, "maneuver.duration")
+    elif doc.get("command") == "steer":
+        repeated["t0"] = (t0, "maneuver.t0")
+        repeated["t1"] = (t1, "maneuver.t1")
+    for key, (value, source) in repeated.items():
+        if key not in inputs:
+            continue
+        given = inputs[key]
+        if key == "modes":
+            if isinstance(given, bool) or not isinstance(given, int) or given != value:
+                raise InputFileError(f"{p}: inputs.modes = {given!r} contradicts {source} = {n}")
+            continue
+        _agree(p, f"inputs.{key}", given, value, source)
 
 
 def _load_json(p: Path) -> Any:
