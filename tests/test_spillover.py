@@ -7,6 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from hubbeam import Beam, HubBeam, rest_to_rest, steer
+from hubbeam.beam import lab_arm
 from hubbeam.spillover import spillover
 
 BEAM = Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5, hub_inertia=0.3)
@@ -60,3 +61,27 @@ def test_bad_arguments():
     modal = HubBeam.from_modal([3.0, 20.0], [-0.5, -0.1])
     with pytest.raises(ValueError, match="Beam"):
         spillover(rest_to_rest(modal, 1.0, 2.0))
+
+
+def test_default_truth_model_grows_with_the_plan():
+    # a 60-mode plan has a default truth model (the old fixed default of 60 raised)
+    from hubbeam.spillover import default_truth_modes
+
+    assert default_truth_modes(4) == 60 and default_truth_modes(60) == 80
+    m = rest_to_rest(HubBeam(lab_arm(), 60), 0.1, 40.0)
+    sp = spillover(m)
+    assert sp.truth_modes == 80 and sp.planned_modes == 60
+
+
+def test_spillover_takes_any_plan():
+    from hubbeam.gramian import minimum_energy
+    from hubbeam.shaping import shaped_rest_to_rest
+
+    model = HubBeam(lab_arm(), 3)
+    g = minimum_energy(model, model.state(), model.state(theta=1.0), 0.0, 2.0)
+    z = shaped_rest_to_rest(model, 1.0, 2.0, shaper="zvd")
+    for plan in (g, z):
+        sp = spillover(plan, 20)
+        # both leave the 3 planned modes (nearly) at rest and something in the others
+        assert sp.truth_modes == 20 and sp.energy_unmodelled > 0.0
+        assert sp.terminal_error_planned < 1e-8  # the planned modes end at rest

@@ -405,12 +405,29 @@ def test_bad_rest_to_rest_arguments():
         steer(model, np.zeros(6), model.state(1.0), 0.0, 1.0, trajectory=object())
 
 
-def test_times_outside_the_interval_are_rejected():
-    m = rest_to_rest(HubBeam(BEAM, 1), 1.0, 1.0)
-    with pytest.raises(ValueError, match="t must lie"):
-        m.control(np.array([1.5]))
-    # the endpoints themselves are fine (the minimal polynomial's v jumps there: v(t0) != 0)
-    assert np.all(np.isfinite(m.control(np.array([0.0, 1.0]))))
+def test_outside_the_interval_the_hub_coasts():
+    # one behaviour for every plan (hubbeam.plan): v = 0 outside [t0, t1], and the state is
+    # the free motion, checked against the simulator's own closed form (free_response)
+    from hubbeam.simulate import free_response
+
+    model = HubBeam(BEAM, 2)
+    x0 = model.state(theta=0.2, rate=0.1, q=[1e-3, 0.0])
+    x1 = model.state(theta=1.0, rate=-0.3)
+    m = steer(model, x0, x1, 1.0, 2.5)
+    t = np.array([[0.0, 0.5], [3.0, 9.0]])
+    assert np.all(m.control(t) == 0.0) and m.control(t).shape == t.shape
+    x = m.state(t)
+    assert x.shape == (model.n_states, 2, 2)
+    np.testing.assert_allclose(x[:, 0, :], free_response(model, x0, t[0], 1.0), atol=1e-15)
+    np.testing.assert_allclose(x[:, 1, :], free_response(model, x1, t[1], 2.5), atol=1e-14)
+    # continuous through the endpoints: the planned state reaches x0 and x1 there
+    eps = 1e-9
+    for te in (1.0, 2.5):
+        np.testing.assert_allclose(m.state(te - eps), m.state(te + eps), atol=1e-7)
+    # the endpoints themselves are inside (the minimal polynomial's v jumps there)
+    r = rest_to_rest(HubBeam(BEAM, 1), 1.0, 1.0)
+    assert np.all(r.control(np.array([0.0, 1.0])) != 0.0)
+    assert r.torque(t).shape == t.shape and r.tip_deflection(t).shape == t.shape
 
 
 def test_public_api_is_exported():

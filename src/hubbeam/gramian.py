@@ -41,6 +41,7 @@ import scipy.optimize
 from . import _validate as val
 from .errors import PrecisionError
 from .model import HubBeam
+from .plan import SimulatedState
 from .policy import MAX_BITS as POLICY_MAX_BITS
 from .policy import bit_schedule, parse_precision
 
@@ -273,8 +274,8 @@ def _solve_arb(
 
 
 @dataclass(frozen=True, eq=False)
-class MinimumEnergyControl:
-    """The minimum-energy steering control, in closed form.
+class MinimumEnergyControl(SimulatedState):
+    """The minimum-energy steering control, in closed form (a :class:`hubbeam.plan.Plan`).
 
     ``v(t) = mu_0 (t1 - t) + mu_1 + sum_j [mu_{2j} sin omega_j (t1 - t) +
     mu_{2j+1} cos omega_j (t1 - t)]`` for ``t0 <= t <= t1`` (zero outside).
@@ -283,6 +284,8 @@ class MinimumEnergyControl:
     ----------
     t0, t1 : float
         Start and end of the maneuver [s].
+    model : HubBeam
+        The model it was planned for; ``x0``, ``x1`` the boundary states.
     omega : ndarray
         Frequencies of the model it was planned for [rad/s].
     coefficients : ndarray
@@ -310,6 +313,13 @@ class MinimumEnergyControl:
     peak_control: float
     control_energy: float
     terminal_error: float
+    model: HubBeam | None = field(default=None, repr=False)
+    x0: np.ndarray | None = field(default=None, repr=False)
+    x1: np.ndarray | None = field(default=None, repr=False)
+
+    #: Not verified by the planner (``terminal_error`` is predicted from the closed-form
+    #: Gramian); :mod:`hubbeam.compare` measures it with the independent simulator.
+    verification = None
 
     def control(self, t: object) -> np.ndarray:
         """``v(t)`` at an array of times (float64, vectorized; zero outside ``[t0, t1]``)."""
@@ -472,7 +482,13 @@ def minimum_energy(
     mu.setflags(write=False)
     G = _gram_float(omega, T)
     energy = float(mu @ G @ mu)
+    x0, x1 = x0.copy(), x1.copy()  # never alias (or freeze) the caller's arrays
+    for x in (x0, x1):
+        x.setflags(write=False)
     ctrl = MinimumEnergyControl(
+        model=model,
+        x0=x0,
+        x1=x1,
         t0=t0,
         t1=t1,
         omega=omega,

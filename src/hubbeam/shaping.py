@@ -40,6 +40,7 @@ import numpy as np
 
 from . import _validate as val
 from .model import HubBeam
+from .plan import SimulatedState
 
 __all__ = [
     "PROFILES",
@@ -232,8 +233,12 @@ def rigid_profile(angle: float, duration: float, profile: str = "bang-bang"):
 
 
 @dataclass(frozen=True, eq=False)
-class ShapedControl:
+class ShapedControl(SimulatedState):
     """A shaped rest-to-rest maneuver: a rigid-body profile convolved with an impulse train.
+
+    A :class:`hubbeam.plan.Plan`: ``state``, ``torque``, ``tip_deflection`` and
+    ``root_moment`` come from the independent simulator, with the profile's break points as
+    panel edges.
 
     Attributes
     ----------
@@ -278,6 +283,13 @@ class ShapedControl:
     peak_control: float = 0.0
     control_energy: float = 0.0
     _tables: tuple = field(default=(), repr=False)
+    model: HubBeam | None = field(default=None, repr=False)
+    x0: np.ndarray | None = field(default=None, repr=False)
+    x1: np.ndarray | None = field(default=None, repr=False)
+
+    #: Not verified by the planner: shaping is exact only for the rigid body and the shaped
+    #: frequencies; :mod:`hubbeam.compare` measures what it leaves.
+    verification = None
 
     @property
     def n_impulses(self) -> int:
@@ -409,7 +421,16 @@ def shaped_rest_to_rest(
         tables = (ti, pre_start, ends, pre_end, c, D)
         breaks = np.unique(np.concatenate((ti, ends)))
         energy, peak = 0.0, 0.0
+    x0 = np.zeros(model.n_states)
+    x0[0] = 0.0
+    x1 = np.zeros(model.n_states)
+    x1[0] = theta
+    for x in (x0, x1):
+        x.setflags(write=False)
     ctrl = ShapedControl(
+        model=model,
+        x0=x0,
+        x1=x1,
         t0=t0,
         t1=t0 + D + L,
         angle=theta,

@@ -16,7 +16,7 @@ from . import _validate as val
 from .model import HubBeam
 from .simulate import simulate
 
-__all__ = ["Spillover", "spillover"]
+__all__ = ["DEFAULT_TRUTH_MODES", "Spillover", "default_truth_modes", "spillover"]
 
 
 @dataclass(frozen=True)
@@ -54,16 +54,27 @@ class Spillover:
     terminal_error_planned: float
 
 
-def spillover(maneuver, truth_modes: int = 60) -> Spillover:
+#: Least number of truth modes of the default spillover check.
+DEFAULT_TRUTH_MODES = 60
+
+
+def default_truth_modes(n_modes: int) -> int:
+    """The default truth model for a plan of ``n_modes`` modes: ``max(60, n_modes + 20)``."""
+    return max(DEFAULT_TRUTH_MODES, int(n_modes) + 20)
+
+
+def spillover(maneuver, truth_modes: int | None = None) -> Spillover:
     """Residual vibration of a maneuver on a truth model of the same beam with more modes.
 
     Parameters
     ----------
-    maneuver : Maneuver
-        A plan from :func:`hubbeam.steer` or :func:`hubbeam.rest_to_rest` for a model built
-        from a :class:`~hubbeam.Beam`.
+    maneuver : hubbeam.plan.Plan
+        Any plan (:func:`hubbeam.steer`, the Gramian, a shaped maneuver, ...) for a model
+        built from a :class:`~hubbeam.Beam`.
     truth_modes : int, optional
-        Number of modes ``M`` of the truth model, more than the plan's ``N``. Default 60.
+        Number of modes ``M`` of the truth model, more than the plan's ``N``. Default
+        :func:`default_truth_modes`: ``max(60, N + 20)``, so plans of 60 modes and more get a
+        truth model too.
 
     Returns
     -------
@@ -78,11 +89,16 @@ def spillover(maneuver, truth_modes: int = 60) -> Spillover:
     if model.beam is None:
         raise ValueError("spillover needs a model built from a Beam (the truth model's modes)")
     n = model.n_modes
+    if truth_modes is None:
+        truth_modes = default_truth_modes(n)
     m = val.count("truth_modes", truth_modes, minimum=n + 1)
     truth = HubBeam(model.beam, m)
     x0 = _embed(maneuver.x0, truth.n_states)
     x1 = _embed(maneuver.x1, truth.n_states)
-    sim = simulate(truth, maneuver.control, x0, (maneuver.t0, maneuver.t1))
+    brk = getattr(maneuver, "breakpoints", None)  # kinks of a shaped control: panel edges
+    if brk is not None:
+        brk = np.clip(np.asarray(brk, dtype=float), maneuver.t0, maneuver.t1)
+    sim = simulate(truth, maneuver.control, x0, (maneuver.t0, maneuver.t1), breakpoints=brk)
     x = np.asarray(sim.x_final)
     xi, eta = x[2::2], x[3::2]
     amp = np.hypot(xi, eta) / truth.omega

@@ -20,6 +20,7 @@ from .errors import PrecisionError
 from .family import check_family, prepare
 from .flat import ModalSeries
 from .model import HubBeam
+from .plan import physical, zero_outside
 from .policy import MAX_BITS as POLICY_MAX_BITS
 from .policy import bit_schedule, parse_precision
 from .precision import ArbBackend, Float64Backend, InsufficientPrecision, make_backend
@@ -76,7 +77,9 @@ class Verification:
 class Maneuver:
     """A verified steering plan, in the spirit of scipy's ``OdeResult``.
 
-    All functions of time take an array of times in ``[t0, t1]`` and are vectorized float64.
+    It satisfies the result contract of every planner (:class:`hubbeam.plan.Plan`). All
+    functions of time take an array of times of any shape and are vectorized float64;
+    outside ``[t0, t1]`` the control is 0 and the state is the free motion.
 
     Attributes
     ----------
@@ -115,16 +118,13 @@ class Maneuver:
     def duration(self) -> float:
         return self.t1 - self.t0
 
-    def _times(self, t: object) -> np.ndarray:
-        tt = val.finite_times("t", t)
-        span = self.t1 - self.t0
-        if np.any(tt < self.t0 - 1e-12 * span) or np.any(tt > self.t1 + 1e-12 * span):
-            raise ValueError(f"t must lie in [t0, t1] = [{self.t0}, {self.t1}]")
-        return tt
-
     def control(self, t: object) -> np.ndarray:
-        """The hub angular acceleration ``v(t) = theta''(t)`` [rad/s^2]."""
-        return self._control(self._times(t))[0]
+        """The hub acceleration ``v(t) = theta''(t)`` [rad/s^2]; 0 outside ``[t0, t1]``.
+
+        ``t`` may have any shape; so has the result (hubbeam.plan: one behaviour outside
+        the interval for every plan).
+        """
+        return zero_outside(lambda s: self._control(s)[0], self.t0, self.t1, t)
 
     __call__ = control
 
@@ -133,24 +133,42 @@ class Maneuver:
         return _in_backend(self._precision, self.trajectory, self._problem, "state")
 
     def state(self, t: object) -> np.ndarray:
-        """Planned state, shape ``(n_states,) + t.shape``, from the flat parametrization."""
-        tt = self._times(t)
-        series, free = self._state_series
-        x = series(tt)
-        if free:
-            x = x + free_motion(self.model.omega, self._problem.x0, self.t0, tt)
-        x[0] += self.x0[0]  # the plan is made for the angle measured from theta(t0)
-        return x
+        """Planned state, shape ``(n_states,) + t.shape``, from the flat parametrization.
+
+        Outside ``[t0, t1]`` the free motion of (2.1): from ``x0`` before ``t0``, from ``x1``
+        after ``t1`` (the plan reaches ``x1``; see :attr:`verification`).
+        """
+        tt = val.finite_times("t", t)
+        flat = tt.ravel()
+        out = np.empty((self.model.n_states, flat.size))
+        before, after = flat < self.t0, flat > self.t1
+        inside = ~(before | after)
+        if np.any(inside):
+            series, free = self._state_series
+            s = flat[inside]
+            x = series(s)
+            if free:
+                x = x + free_motion(self.model.omega, self._problem.x0, self.t0, s)
+            x[0] += self.x0[0]  # the plan is made for the angle measured from theta(t0)
+            out[:, inside] = x
+        if np.any(before):
+            out[:, before] = free_motion(self.model.omega, self.x0, self.t0, flat[before])
+        if np.any(after):
+            out[:, after] = free_motion(self.model.omega, self.x1, self.t1, flat[after])
+        return out.reshape((self.model.n_states, *tt.shape))
 
     def flat_output(self, t: object, derivative: int = 0) -> np.ndarray:
         """The normalized flat output ``Y = y / c0`` (or its ``derivative``-th derivative).
 
         ``Y = theta + sum_j chat_j xi_j`` with ``chat_j = c_j / c0`` (see
         :func:`hubbeam.flat.flat_coefficients`); evaluated in float64, so for many modes
-        the high derivatives may overflow.
+        the high derivatives may overflow. Only inside ``[t0, t1]``.
         """
         k = val.count("derivative", derivative, minimum=0, maximum=self._problem.n_modes * 4 + 4)
-        tt = self._times(t)
+        tt = val.finite_times("t", t)
+        span = self.t1 - self.t0
+        if np.any(tt < self.t0 - 1e-12 * span) or np.any(tt > self.t1 + 1e-12 * span):
+            raise ValueError(f"t must lie in [t0, t1] = [{self.t0}, {self.t1}]")
         be = Float64Backend(self.trajectory.degree(self._problem.n_modes))
         series, free = self.trajectory.flat_output(be, self._problem, k)
         y = series(tt)[0]
@@ -159,17 +177,16 @@ class Maneuver:
         return y + self.x0[0] if k == 0 else y
 
     def torque(self, t: object) -> np.ndarray:
-        """Hub torque [N m] realizing the plan (needs the hub inertia)."""
-        tt = self._times(t)
-        return self.model.torque(self.control(tt), self.state(tt))
+        """Hub torque [N m] realizing the plan (needs the hub inertia); any shape of ``t``."""
+        return physical(self, "torque", t)
 
     def tip_deflection(self, t: object) -> np.ndarray:
         """Tip deflection ``w(l, t)`` [m] along the plan (needs mode shapes)."""
-        return self.model.tip_deflection(self.state(t))
+        return physical(self, "tip_deflection", t)
 
     def root_moment(self, t: object) -> np.ndarray:
         """Root bending moment ``EI w_xx(0, t)`` [N m] along the plan."""
-        return self.model.root_moment(self.state(t))
+        return physical(self, "root_moment", t)
 
     @cached_property
     def _quadrature(self) -> tuple[np.ndarray, np.ndarray]:
