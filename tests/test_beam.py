@@ -2,7 +2,7 @@
 
 No expected value here is produced by hubbeam itself. The references are
 
-* the classical table of the roots of ``cos B cosh B = -1`` and the MATH.md section 2
+* the classical table of the roots of ``cos B cosh B = -1`` and the docs/theory.md section 2.4
   reference values (frequencies and couplings for ``l = 1``, ``c = 1``);
 * the defining equations, evaluated independently: the residual of ``cos B cosh B + 1``
   in mpmath, the boundary conditions and ``u'''' = lambda u``, the fundamental theorem of
@@ -31,7 +31,7 @@ from hubbeam import Beam, lab_arm
 #: The classical table of the first roots of cos B cosh B = -1 (10 decimals).
 CLASSICAL_ROOTS = [1.8751040687, 4.6940911330, 7.8547574382, 10.9955407349, 14.1371683910]
 
-#: MATH.md section 2: roots to 17 digits, and omega_j, b_j for l = 1, c = 1.
+#: docs/theory.md section 2.4: roots to 17 digits, and omega_j, b_j for l = 1, c = 1.
 REFERENCE_ROOTS = [
     1.8751040687119612,
     4.6940911329741746,
@@ -331,7 +331,7 @@ def test_parseval(d):
     assert abs(slope - expected) < 0.02, slope
 
 
-# -- frequencies and the MATH.md reference table -------------------------------------------
+# -- frequencies and the reference table of docs/theory.md section 2.4 -------------------------------------------
 
 
 @pytest.mark.parametrize("beam", [*BEAMS, Beam(length=1.0, EI=1.0, rho=1.0)])

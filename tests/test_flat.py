@@ -160,7 +160,7 @@ T = 2.0
 
 
 def chat_exact(omega, b):
-    """Corrected (3.6) divided by c0, exactly (MATH.md section 4)."""
+    """Corrected (3.6) divided by c0, exactly (docs/theory.md section 4.2)."""
     w = [Fraction(float(x)) for x in omega]
     bb = [Fraction(float(x)) for x in b]
     out = []
@@ -258,7 +258,7 @@ def test_flat_coefficients_define_h(omega, b):
     for w in omega:
         prod_w2 *= Fraction(w) ** 2
     assert alpha == prod_w2
-    # the corrected closed form of MATH.md section 4 is this solution, exactly ...
+    # the corrected closed form of docs/theory.md section 4.2 is this solution, exactly ...
     assert chat_exact(omega, b) == c
     # ... and the float64 function reproduces it
     got = flat_coefficients(np.array(omega), np.array(b))

@@ -259,6 +259,7 @@ def test_to_statespace_angle_output_is_siso():
         ([1 + 0.5j, 0, 0, 0, 0, 0], "complex"),
         ([1 + 0j, 0, 0, 0, 0, 0], "complex"),
         ([True, False, False, False, False, False], "booleans"),
+        ([0.5, False, 0.0, 0.0, 0.0, 0.0], "booleans"),
         (["1", "0", "0", "0", "0", "0"], "U1"),
         ([object()] * 6, "object"),
     ],

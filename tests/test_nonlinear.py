@@ -12,7 +12,7 @@ MODEL = HubBeam(lab_arm(), 3)
 
 
 def invariants(model: HubBeam, x: np.ndarray) -> tuple[float, float]:
-    """Angular momentum and energy from the Lagrangian of MATH.md section 1 (free hub)."""
+    """Angular momentum and energy from the Lagrangian of docs/theory.md section 1.3 (free hub)."""
     _theta, rate, q, qd = model.physical(x)
     rho, b, j = model.rho, model.b, model.beam.total_inertia
     momentum = (j + rho * q @ q) * rate - rho * b @ qd

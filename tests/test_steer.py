@@ -61,7 +61,7 @@ def rel_error(x, target, x0) -> float:
 
 
 def vibrating_start(model: HubBeam) -> np.ndarray:
-    """Every mode excited: q_j = 0.01/j^2, q_j' = 0.01 omega_j/j^2 (MATH.md section 7)."""
+    """Every mode excited: q_j = 0.01/j^2, q_j' = 0.01 omega_j/j^2 (docs/theory.md section 7.1)."""
     j = np.arange(1, model.n_modes + 1)
     return model.state(0.0, 0.0, 0.01 / j**2, 0.01 * model.omega / j**2)
 

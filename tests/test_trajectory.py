@@ -272,7 +272,7 @@ def test_families_agree_for_rest_to_rest(n):
 
 
 def test_rest_to_rest_minimal_polynomial_is_incomplete_beta():
-    """MATH.md section 5: theta(t) for Y = theta0 + (theta1 - theta0) I_tau(2N+2, 2N+2)."""
+    """docs/theory.md section 5.4: theta(t) for Y = theta0 + (theta1 - theta0) I_tau(2N+2, 2N+2)."""
     from scipy.special import betainc
 
     n = 2
@@ -497,7 +497,7 @@ def test_state_arb_matches_float():
     "family", [FreeMotionBlend(), FreeMotionBlend(SmoothTransition(2.0))], ids=family_id
 )
 def test_blend_every_mode_excited_beam(family):
-    """MATH.md section 7's hard case on the l = c = 1, d = 0.5 beam (N = 8, T = 2): every
+    """The hard case of docs/theory.md section 7.1 on the l = c = 1, d = 0.5 beam (N = 8, T = 2): every
     mode excited, brought to rest. The planned state hits both ends and satisfies
     ``x(t1) = x0 + int (A x + b v)`` (quadrature resolving the fastest mode)."""
     from hubbeam import Beam

@@ -88,6 +88,8 @@ def real_array(name: str, value: object) -> np.ndarray:
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be an array of real numbers: {exc}") from None
     kind = raw.dtype.kind
+    if kind == "f" and isinstance(value, (list, tuple)) and _holds_bool(value):
+        raise ValueError(f"{name} must be real numbers, got booleans")
     if kind == "c":
         raise ValueError(f"{name} must be real numbers, got complex values")
     if kind == "b":
@@ -104,3 +106,15 @@ def real_array(name: str, value: object) -> np.ndarray:
         return np.asarray(raw, dtype=float)
     except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"{name} must be an array of real numbers: {exc}") from None
+
+
+def _holds_bool(value: list | tuple) -> bool:
+    """Whether a (nested) list holds a ``bool``, which numpy would silently make 0.0 or 1.0."""
+    pending: list[object] = [value]
+    while pending:
+        item = pending.pop()
+        if isinstance(item, (bool, np.bool_)):
+            return True
+        if isinstance(item, (list, tuple)):
+            pending.extend(item)
+    return False

@@ -1,6 +1,6 @@
 """The extension contract of the planner: flat-output families and their transitions.
 
-Theorem 2 (docs/theory.md, section "The flat parametrization") leaves the flat output free
+Theorem 2 (docs/theory.md section 5.1) leaves the flat output free
 between its boundary values: every ``Y`` with the prescribed derivatives ``0..2N+1`` at
 ``t0`` and ``t1`` steers (2.1) exactly. A **family** is one rule for choosing that ``Y``;
 :func:`hubbeam.steer` takes any object that satisfies :class:`Family`, evaluates it in the
