@@ -1,7 +1,8 @@
 """The nonlinear hub-beam model: how far a linear plan lands when the hub turns fast.
 
 The linear model (2.1) neglects the centrifugal and Coriolis terms. From the energies of
-docs/theory.md section 1.1 (``T = J0 theta'^2/2 + (rho/2) int ((x+d) theta' + w_t)^2 + theta'^2 w^2 dx``,
+docs/theory.md section 1.1
+(``T = J0 theta'^2/2 + (rho/2) int ((x+d) theta' + w_t)^2 + theta'^2 w^2 dx``,
 ``V = (EI/2) int w_xx^2 dx``) with ``w = sum_j q_j u_j``, Lagrange's equations are
 
     q_j'' + omega_j^2 q_j = b_j theta'' + theta'^2 q_j
