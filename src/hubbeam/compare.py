@@ -443,6 +443,7 @@ class _Plan:
     precision: str
     breakpoints: np.ndarray | None = None
     message: str = ""
+    plan: object = None  # the planner's own result (a hubbeam.plan.Plan)
 
 
 def _zero_outside(f, t0: float, t1: float):
@@ -523,44 +524,17 @@ def _plan_shaped(model, angle, duration, t0, method: str, profile: str) -> _Plan
 
 
 def _plan_python_control(model: HubBeam, x0, x1, t0: float, t1: float) -> _Plan:
-    import control as ct
-    import control.flatsys as fs
+    from .pycontrol import point_to_point
 
-    n = model.n_states
-    C = np.zeros((1, n))
-    C[0, 0] = 1.0
-    start = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        sys = ct.ss(model.A, model.B, C, np.zeros((1, 1)))
-        fsys = fs.LinearFlatSystem(sys)
-        traj = fs.point_to_point(fsys, np.array([t0, t1]), x0, 0.0, x1, 0.0)
-    plan_time = time.perf_counter() - start
-    # Its input is a polynomial of degree < 2 n (PolyFamily basis of 2 n_states elements);
-    # Chebyshev interpolation at more nodes than that reproduces it, and is vectorized
-    # (traj.eval loops in Python). The agreement is checked at random points.
-    from numpy.polynomial import Chebyshev
-
-    def u_eval(t):
-        return np.asarray(traj.eval(np.atleast_1d(t))[1], dtype=float)[0]
-
-    cheb = Chebyshev.interpolate(u_eval, 2 * n + 8, domain=[t0, t1])
-    check = np.random.default_rng(0).uniform(t0, t1, 64)
-    ref = u_eval(check)
-    mismatch = float(np.max(np.abs(cheb(check) - ref)) / max(np.max(np.abs(ref)), 1e-300))
-    x_end = np.asarray(traj.eval(np.array([t0, t1]))[0], dtype=float)[:, -1]
-    claim = float(np.linalg.norm(x_end - x1) / max(np.linalg.norm(x1), np.linalg.norm(x0)))
-    notes = [f"its own trajectory claims error {claim:.1e} at t1"]
-    if mismatch > 1e-10:
-        notes.append(f"interpolation of its input differs by {mismatch:.1e}")
-    notes += [f"warning: {w.message}" for w in caught][:2]
+    p = point_to_point(model, x0, x1, t0, t1)
     return _Plan(
-        control=_zero_outside(cheb, t0, t1),
-        t0=t0,
-        t1=t1,
-        plan_time=plan_time,
-        precision="float64",
-        message="; ".join(notes),
+        control=p.control,
+        t0=p.t0,
+        t1=p.t1,
+        plan_time=p.plan_time,
+        precision=p.precision,
+        message=p.message,
+        plan=p,
     )
 
 
