@@ -1,0 +1,1126 @@
+"""Optimal members of Theorem 2's family: convex plans (docs/theory.md section 9).
+
+Theorem 2 fixes only the boundary derivatives ``0..2N+1`` of the flat output. :class:`Optimal`
+writes the flat output as
+
+    Y = Y_a + s(tau) (Y_b - Y_a) + p(tau)
+
+where ``Y_a``, ``Y_b`` are the flat outputs of the free motions through ``x0`` and ``x1``
+(docs/theory.md section 7), ``s`` is a Bernstein polynomial whose first and last
+``m = 2N + 2 + smooth`` control points are exactly 0 and 1, and ``p`` (general boundary data
+only) a Bernstein polynomial whose first and last ``m`` control points are exactly 0. Every
+value of the interior control points of ``s`` and ``p`` gives a flat output with the required
+boundary derivatives, hence an exact steering control (and ``v``, ``v', ..., v^(smooth-1)``
+vanish at both ends). The interior points are the variables of a convex program.
+
+Everything an engineer measures is affine in those points: ``v`` on a time grid, the planned
+modal state (hence the hub torque, the root moment, the tip deflection on the truth model)
+and each truth mode's residual at any frequency. :func:`Optimal.prepare` builds these linear
+maps numerically (float64 Bernstein arithmetic of :mod:`hubbeam.flat` applied to unit
+vectors), optimizes in an orthonormalized basis (an SVD of the control's columns; the
+Bernstein basis itself is far too ill-conditioned to hand to a solver), maps the solution
+back to Bernstein points, and returns an :class:`OptimalPlan`: a concrete family that
+:func:`hubbeam.steer` evaluates in float64 or ball arithmetic and verifies like any other.
+
+Limits (``max_acceleration``, ``max_torque``, ``max_root_moment``, ``max_tip_deflection``)
+are imposed on a time grid; the plan is then re-checked densely with the independent
+simulator on the truth model and, if a limit is exceeded anywhere, re-solved with the
+limit tightened by the measured excess and a finer grid, until the dense check passes. A
+plan that breaks a limit is never returned (an :class:`InfeasibleError` is raised).
+
+cvxpy (with its Clarabel solver) is imported only inside :meth:`Optimal.prepare`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
+from typing import ClassVar
+
+import numpy as np
+
+from . import bernstein as bz
+from . import flat
+from .model import HubBeam
+from .precision import Float64Backend
+from .trajectory import Problem, _chat, _mode_weights, _series
+
+__all__ = [
+    "LIMITS",
+    "OBJECTIVES",
+    "InfeasibleError",
+    "Optimal",
+    "OptimalPlan",
+    "OptimalReport",
+]
+
+#: What :class:`Optimal` can minimize.
+OBJECTIVES = ("peak", "energy", "torque", "root_moment", "residual")
+#: The peak limits, with the quantity each bounds.
+LIMITS = {
+    "max_acceleration": "acceleration",
+    "max_torque": "torque",
+    "max_root_moment": "root_moment",
+    "max_tip_deflection": "tip_deflection",
+}
+#: Free interior Bernstein points of ``s`` when ``degree`` is not given.
+DEFAULT_FREE = 160
+#: Refinements of a limit after the dense check before giving up.
+MAX_REFINEMENTS = 4
+#: A limit counts as met when the dense peak is below ``limit * (1 - LIMIT_MARGIN)``.
+LIMIT_MARGIN = 1e-7
+
+#: Singular values of the control columns kept, relative to the largest (below it the
+#: float64 columns are rounding noise; measured: 1e-11 lets the solver exploit that noise).
+SVD_CUTOFF = 1e-9
+
+_SOLVER_OK = ("optimal", "optimal_inaccurate")
+
+
+class InfeasibleError(ValueError):
+    """No member of the family meets the request; ``limits`` names the binding limits.
+
+    Attributes
+    ----------
+    limits : tuple of str
+        The parameters (``"max_torque"``, ``"max_residual_energy"``, ...) that cannot be met.
+    least : dict
+        For each binding limit alone, the least value the family reaches (same units), when
+        it could be computed.
+    """
+
+    def __init__(self, message: str, limits: tuple[str, ...] = (), least: dict | None = None):
+        super().__init__(message)
+        self.limits = tuple(limits)
+        self.least = dict(least or {})
+
+
+# -- the public family ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True, init=False)
+class Optimal:
+    """The member of Theorem 2's family that is best for a convex criterion.
+
+    Parameters
+    ----------
+    objective : {"peak", "energy", "torque", "root_moment", "residual"}
+        Minimize ``max |v|``, ``int v^2 dt``, ``max |tau|`` on the truth model,
+        ``max |EI w_xx(0)|`` on the truth model, or the worst residual energy over the band. Default ``"peak"``.
+    robust : float, optional
+        Relative frequency error of the truth model, in (0, 1): every truth frequency scaled
+        by ``1 + e``, ``|e| <= robust``, couplings kept. It is imposed through
+        ``max_residual_energy`` or the ``"residual"`` objective; with neither, the band only
+        sets the range of the plan's :attr:`OptimalPlan.report`. Default: nominal only.
+    max_residual_energy : float, optional
+        Bound [J] on the residual vibration energy left on the truth model (over the band, or
+        nominal without ``robust``), imposed on a grid of frequency errors; the simulator's
+        worst case on a twice denser grid is in :attr:`OptimalPlan.report`.
+    smooth : int
+        ``v`` and its first ``smooth - 1`` derivatives vanish at ``t0`` and ``t1`` (0 allows
+        jumps). Default 2.
+    max_acceleration, max_torque, max_root_moment, max_tip_deflection : float, optional
+        Limits on ``max |v|`` [rad/s^2], ``max |tau|`` [N m], ``max |EI w_xx(0)|`` [N m] and
+        ``max |w(l)|`` [m] along the whole maneuver on the truth model.
+    truth_modes : int
+        Modes of the truth model (of the same beam; a model from modal data is its own truth).
+        Default 60.
+    degree : int, optional
+        Degree of the flat output's polynomial; default ``4N + 4 + 2 smooth + 40`` (40 free
+        interior points).
+    band_points : int
+        Least number of frequency errors on which the band is imposed (more are used when the
+        truth's low modes need them). Default 21.
+    grid : int, optional
+        Least number of time intervals on which peaks are imposed (default from the degree).
+    """
+
+    objective: str = "peak"
+    robust: float | None = None
+    max_residual_energy: float | None = None
+    smooth: int = 2
+    max_acceleration: float | None = None
+    max_torque: float | None = None
+    max_root_moment: float | None = None
+    max_tip_deflection: float | None = None
+    truth_modes: int = 60
+    flat_degree: int | None = None
+    band_points: int = 21
+    grid: int | None = None
+
+    def __init__(
+        self,
+        objective: str = "peak",
+        robust: float | None = None,
+        max_residual_energy: float | None = None,
+        smooth: int = 2,
+        max_acceleration: float | None = None,
+        max_torque: float | None = None,
+        max_root_moment: float | None = None,
+        max_tip_deflection: float | None = None,
+        truth_modes: int = 60,
+        degree: int | None = None,
+        *,
+        band_points: int = 21,
+        grid: int | None = None,
+    ) -> None:
+        if objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+        values = {
+            "objective": objective,
+            "robust": _opt_float("robust", robust, upper=1.0),
+            "max_residual_energy": _opt_float("max_residual_energy", max_residual_energy),
+            "smooth": _int("smooth", smooth, 0, 16),
+            "max_acceleration": _opt_float("max_acceleration", max_acceleration),
+            "max_torque": _opt_float("max_torque", max_torque),
+            "max_root_moment": _opt_float("max_root_moment", max_root_moment),
+            "max_tip_deflection": _opt_float("max_tip_deflection", max_tip_deflection),
+            "truth_modes": _int("truth_modes", truth_modes, 1, 10_000),
+            "flat_degree": None if degree is None else _int("degree", degree, 3, 4000),
+            "band_points": _int("band_points", band_points, 2, 2001),
+            "grid": None if grid is None else _int("grid", grid, 8, 10**6),
+        }
+        for key, value in values.items():
+            object.__setattr__(self, key, value)
+
+    # -- names ------------------------------------------------------------------------------
+    _NAME_KEYS: ClassVar[tuple] = (
+        ("objective", "objective"),
+        ("robust", "robust"),
+        ("max_residual_energy", "max_residual_energy"),
+        ("smooth", "smooth"),
+        ("max_acceleration", "max_acceleration"),
+        ("max_torque", "max_torque"),
+        ("max_root_moment", "max_root_moment"),
+        ("max_tip_deflection", "max_tip_deflection"),
+        ("truth_modes", "truth_modes"),
+        ("degree", "flat_degree"),
+        ("band_points", "band_points"),
+        ("grid", "grid"),
+    )
+    _DEFAULTS: ClassVar[dict] = {
+        "smooth": 2,
+        "truth_modes": 60,
+        "band_points": 21,
+    }
+
+    @property
+    def name(self) -> str:
+        """``optimal(objective=peak,robust=0.1,...)``: the options that differ from the defaults.
+
+        :meth:`from_name` inverts it exactly (floats are written with ``repr``).
+        """
+        parts = []
+        for key, attr in self._NAME_KEYS:
+            value = getattr(self, attr)
+            if key != "objective" and (value is None or value == self._DEFAULTS.get(key)):
+                continue
+            parts.append(f"{key}={value if isinstance(value, str | int) else repr(value)}")
+        return f"optimal({','.join(parts)})"
+
+    @classmethod
+    def from_name(cls, name: str) -> Optimal:
+        """The :class:`Optimal` whose :attr:`name` is ``name``.
+
+        Raises
+        ------
+        ValueError
+            If ``name`` is not of that form.
+        """
+        match = re.fullmatch(r"optimal\((.*)\)", str(name))
+        if not match:
+            raise ValueError(f"not an optimal family name: {name!r}")
+        kwargs: dict = {}
+        keys = {k for k, _ in cls._NAME_KEYS}
+        for item in filter(None, match.group(1).split(",")):
+            key, sep, text = item.partition("=")
+            if not sep or key not in keys or key in kwargs:
+                raise ValueError(f"bad option {item!r} in optimal family name {name!r}")
+            if key == "objective":
+                kwargs[key] = text
+            elif key in ("smooth", "truth_modes", "degree", "band_points", "grid"):
+                kwargs[key] = int(text)
+            else:
+                kwargs[key] = float(text)
+        return cls(**kwargs)
+
+    def replace(self, **changes) -> Optimal:
+        """A copy with some options changed (``degree`` by that name)."""
+        kwargs = {key: getattr(self, attr) for key, attr in self._NAME_KEYS}
+        kwargs.update(changes)
+        return Optimal(**kwargs)
+
+    # -- the family contract ------------------------------------------------------------------
+    def order(self, n_modes: int) -> int:
+        """``m = 2N + 2 + smooth``: the control points fixed at each end."""
+        return 2 * int(n_modes) + 2 + self.smooth
+
+    def degree(self, n_modes: int) -> int:
+        """Degree of the flat output's polynomial for ``n_modes`` modes."""
+        m = self.order(n_modes)
+        if self.flat_degree is None:
+            return 2 * m + DEFAULT_FREE
+        if self.flat_degree < 2 * m + 2:
+            raise ValueError(
+                f"degree must be at least {2 * m + 2} for {n_modes} modes and smooth="
+                f"{self.smooth} (4N + 6 + 2 smooth), got {self.flat_degree}"
+            )
+        return self.flat_degree
+
+    def _unprepared(self, *_args, **_kwargs):
+        raise TypeError(
+            "Optimal must be prepared for a model first (hubbeam.steer does it): "
+            "use family.prepare(model, problem)"
+        )
+
+    control = state = flat_output = _unprepared
+
+    def prepare(self, model: HubBeam, problem: Problem) -> OptimalPlan:
+        """Solve the convex program for ``model`` and ``problem``; the concrete family.
+
+        Raises
+        ------
+        InfeasibleError
+            If no member meets the limits (the message names the binding one).
+        ValueError
+            If a limit or objective needs data the model lacks (hub inertia, mode shapes).
+        """
+        return _prepare(self, model, problem)
+
+
+# -- the concrete family -------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class OptimalReport:
+    """What the plan measures about itself, by the independent simulator.
+
+    Attributes
+    ----------
+    peak_control, control_energy : float
+        ``max |v|`` (dense samples, refined) and ``int v^2 dt``.
+    peaks : dict
+        Dense peaks of the limited quantities on the truth model (``"torque"``, ...).
+    band : float
+        Half-width of the frequency band (0 for nominal).
+    band_points : int
+        Frequency errors on which the report's worst residual was measured (twice as dense
+        as the optimizer's grid, minus one).
+    worst_residual_energy : float
+        Largest residual energy [J] over those errors (:func:`hubbeam.sensitivity.sensitivity`).
+    nominal_residual_energy : float
+        Residual energy on the nominal truth [J].
+    predicted : float
+        The optimizer's own value of the objective (its formulas, its grids).
+    """
+
+    peak_control: float
+    control_energy: float
+    peaks: dict
+    band: float
+    band_points: int
+    worst_residual_energy: float
+    nominal_residual_energy: float
+    predicted: float
+
+
+@dataclass(frozen=True, eq=False)
+class OptimalPlan:
+    """A prepared :class:`Optimal`: ``Y = Y_a + s (Y_b - Y_a) + p`` with fixed control points.
+
+    ``s`` has ``flat_degree`` control points (degree ``flat_degree - 1``): ``m`` zeros,
+    ``s_interior``, ``m`` ones. ``p`` (``None`` for rest-to-rest data) has ``flat_degree + 1``:
+    ``m`` zeros, ``p_interior``, ``m`` zeros. Both are exact in every backend (the ball
+    backend converts the float64 points exactly), so the plan is exact for any values.
+    """
+
+    name: str
+    optimal: Optimal
+    flat_degree: int
+    order: int
+    s_interior: np.ndarray = field(repr=False)
+    p_interior: np.ndarray | None = field(default=None, repr=False)
+    predicted: float = float("nan")
+    model: HubBeam | None = field(default=None, repr=False)
+    problem: Problem | None = field(default=None, repr=False)
+    band_grid: np.ndarray | None = field(default=None, repr=False)
+    checked_peaks: dict = field(default_factory=dict, repr=False)
+
+    def degree(self, n_modes: int) -> int:
+        return self.flat_degree
+
+    def s_points(self) -> np.ndarray:
+        m = self.order
+        return np.concatenate([np.zeros(m), self.s_interior, np.ones(m)])
+
+    def p_points(self) -> np.ndarray | None:
+        if self.p_interior is None:
+            return None
+        m = self.order
+        return np.concatenate([np.zeros(m), self.p_interior, np.zeros(m)])
+
+    def _parts(self, be, problem: Problem):
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        n = problem.n_modes
+        s = be.bernstein(self.s_points())
+        x0, x1, T = problem.x0, problem.x1, problem.T
+        r0 = x1[0] - x1[1] * T - x0[0]
+        r1 = (x1[1] - x0[1]) * T
+        sr = be.mul_linear(s, be.real(r0), be.real(r1))
+        pp = self.p_points()
+        if pp is not None:
+            sr = sr + be.fit(be.bernstein(pp))
+        s_modal = be.complex_poly(be.fit(s))
+        e = _mode_weights(problem)
+        active = [j for j in range(n) if e[j] != 0]
+        return sc, sr, s_modal, active
+
+    def control(self, be, problem: Problem):
+        sc, sr, s, active = self._parts(be, problem)
+        if be.name == "float64":
+            gs = flat.modal_controls_float64(be, problem.omega, problem.b, problem.T, active, s)
+            modal = {j: [g] for j, g in zip(active, gs, strict=True)}
+        else:
+            modal = {j: [flat.modal_control(be, sc, j, s)] for j in active}
+        return _series(be, problem, [flat.rigid_control(be, sc, sr)], modal)
+
+    def state(self, be, problem: Problem):
+        sc, sr, s, active = self._parts(be, problem)
+        modal = {j: flat.modal_state(be, sc, j, s) for j in active}
+        return _series(be, problem, flat.rigid_state(be, sc, sr), modal), True
+
+    def flat_output(self, be, problem: Problem, derivative: int):
+        sc, sr, s, active = self._parts(be, problem)
+        chat = np.array([complex(be.to_float(c)) for c in _chat(be, sc)])
+        rigid = [flat.rigid_flat(be, sc, sr, derivative)]
+        modal = {j: [flat.modal_flat(be, sc, j, s, derivative) * chat[j]] for j in active}
+        return _series(be, problem, rigid, modal), True
+
+    @cached_property
+    def report(self) -> OptimalReport:
+        """The plan's figures by the independent simulator (computed on first access).
+
+        The worst residual is measured by :func:`hubbeam.sensitivity.sensitivity` on
+        ``2 n - 1`` frequency errors where the optimizer used ``n``.
+        """
+        from .sensitivity import sensitivity
+
+        if self.model is None or self.problem is None:
+            raise ValueError("this plan was not made by Optimal.prepare: no model to report on")
+        pr = self.problem
+        plan = _PlanView.build(self, self.model, pr)
+        n_opt = 1 if self.band_grid is None else int(self.band_grid.size)
+        band = float(self.optimal.robust or 0.0)
+        points = max(2 * n_opt - 1, 3) if band > 0 else 1
+        sens = sensitivity(plan, band=band, points=points, truth_modes=self.optimal.truth_modes)
+        nominal = sensitivity(plan, band=0.0, points=1, truth_modes=self.optimal.truth_modes)
+        return OptimalReport(
+            peak_control=plan.peak_control,
+            control_energy=plan.control_energy,
+            peaks=dict(self.checked_peaks),
+            band=band,
+            band_points=points,
+            worst_residual_energy=sens.worst_residual_energy,
+            nominal_residual_energy=float(nominal.residual_energy[0]),
+            predicted=self.predicted,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class _PlanView:
+    """A plan-like view (``control``, ``t0``, ``t1``, ``model``, ``x0``, ``x1``) of a family."""
+
+    model: HubBeam
+    x0: np.ndarray
+    x1: np.ndarray
+    t0: float
+    t1: float
+    series: object
+    degree: int
+
+    @classmethod
+    def build(cls, family, model: HubBeam, problem: Problem) -> _PlanView:
+        from .steer import steer
+
+        m = steer(model, problem.x0, problem.x1, problem.t0, problem.t1, trajectory=family)
+        return cls(model, problem.x0, problem.x1, problem.t0, problem.t1, m, family.flat_degree)
+
+    def control(self, t):
+        return self.series.control(t)
+
+    @property
+    def peak_control(self) -> float:
+        return float(self.series.peak_control)
+
+    @property
+    def control_energy(self) -> float:
+        return float(self.series.control_energy)
+
+
+# -- checks --------------------------------------------------------------------------------
+
+
+def _opt_float(name: str, value, upper: float | None = None) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ValueError(f"{name} must be a positive number or None, got {value!r}")
+    v = float(value)
+    if not (math.isfinite(v) and v > 0.0) or (upper is not None and not v < upper):
+        rng = f"in (0, {upper:g})" if upper is not None else "positive and finite"
+        raise ValueError(f"{name} must be {rng}, got {value!r}")
+    return v
+
+
+def _int(name: str, value, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    v = int(value)
+    if not lo <= v <= hi:
+        raise ValueError(f"{name} must lie in [{lo}, {hi}], got {value!r}")
+    return v
+
+
+# -- the truth model -----------------------------------------------------------------------
+
+
+def truth_model(model: HubBeam, truth_modes: int) -> HubBeam:
+    """``HubBeam(model.beam, truth_modes)`` (at least the model's modes); the model itself
+    when it comes from modal data."""
+    if model.beam is None:
+        return model
+    return HubBeam(model.beam, max(int(truth_modes), model.n_modes))
+
+
+def embed(x: np.ndarray, n_states: int) -> np.ndarray:
+    """A model state padded with zeros (unmodelled modes at rest)."""
+    out = np.zeros(n_states)
+    out[: x.size] = x
+    return out
+
+
+# -- the linear maps -----------------------------------------------------------------------
+
+
+def _fourier(a: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """``int_0^1 e^{i a tau} P(tau) dtau`` for Bernstein polynomials ``P`` (rows), shape (a, rows).
+
+    Gauss-Legendre for ``|a| <= 6 K + 30`` (enough nodes for the degree and the phase);
+    above, the exact integration by parts ``sum_k (-1)^k (e^{ia} P^(k)(1) - P^(k)(0)) /
+    (ia)^(k+1)`` with endpoint derivatives from forward differences of the control points
+    (each term at most ``3^-k`` of the first: no cancellation).
+    """
+    a = np.asarray(a, dtype=float).ravel()
+    P = np.atleast_2d(P)
+    K = P.shape[-1] - 1
+    out = np.zeros((a.size, P.shape[0]), dtype=complex)
+    big = np.abs(a) > 6 * K + 30
+    small_idx = np.flatnonzero(~big)
+    if small_idx.size:
+        mags = np.abs(a[small_idx])
+        edges = [0.0, 64.0, 256.0, 1024.0, np.inf]
+        for lo, hi in itertools.pairwise(edges):
+            sel = small_idx[(mags >= lo) & (mags < hi)]
+            if not sel.size:
+                continue
+            amax = float(np.max(np.abs(a[sel])))
+            n = math.ceil(0.5 * K + 0.4 * amax) + 40
+            g, w = _gauss(n)
+            x = 0.5 * (g + 1.0)
+            vals = bz.basis_matrix(K, x) @ P.T  # (n, rows)
+            ph = np.exp(1j * np.outer(a[sel], x)) * (0.5 * w)
+            out[sel] = ph @ vals
+    big_idx = np.flatnonzero(big)
+    if big_idx.size:
+        # terms fall by at least 3x each (|a| > 6K, |Delta^k| <= 2^k max|P|): 40 suffice
+        kmax = min(K + 1, 40)
+        d = np.array(P, dtype=complex)
+        d0 = np.empty((kmax, P.shape[0]), dtype=complex)
+        d1 = np.empty_like(d0)
+        for k in range(kmax):
+            d0[k] = d[:, 0]
+            d1[k] = d[:, -1]
+            d = d[:, 1:] - d[:, :-1]
+        ab = a[big_idx]
+        f = np.empty((ab.size, kmax), dtype=complex)
+        f[:, 0] = 1.0 / (1j * ab)
+        for k in range(kmax - 1):
+            f[:, k + 1] = f[:, k] * (-(K - k) / (1j * ab))
+        out[big_idx] = np.exp(1j * ab)[:, None] * (f @ d1) - f @ d0
+    return out
+
+
+@lru_cache(maxsize=32)
+def _gauss(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [-1, 1] (scipy's O(n) roots, cached)."""
+    from scipy.special import roots_legendre
+
+    g, w = roots_legendre(n)
+    g.setflags(write=False)
+    w.setflags(write=False)
+    return g, w
+
+
+@dataclass
+class _Maps:
+    """Affine maps ``q = q0 + A c`` (``c``: the free control points) for one problem."""
+
+    n_free_s: int
+    n_free_p: int
+    s_ref: np.ndarray
+    quad_w: np.ndarray
+    v_quad: tuple[np.ndarray, np.ndarray]
+    grid_t: np.ndarray
+    outputs: dict  # name -> (q0, A) on the grid
+    polys: tuple  # (rigid_v, modal_v, e): the control's polynomials, for residuals
+    truth: HubBeam
+    problem: Problem
+    fine_band: np.ndarray
+    scales: dict
+
+    def residual_rows(self, band: np.ndarray) -> np.ndarray:
+        """``z_k(t1) - z_k^1`` at the band errors: (n_e, M, rows), reference in column 0."""
+        rigid_v, modal_v, e = self.polys
+        return _residual_maps(self.problem, self.truth, rigid_v, modal_v, e, band)
+
+    def solution_residual(self, c: np.ndarray, band: np.ndarray) -> np.ndarray:
+        """Residual energy [J] of the member ``c`` at the band errors (the optimizer's
+        formulas, used to choose where to impose the band; the plan's report uses the
+        simulator)."""
+        rigid_v, modal_v, e = self.polys
+        r = rigid_v[:1] + c @ rigid_v[1:]
+        g = {j: gj[:1] + c @ gj[1:] for j, gj in modal_v.items()}
+        z = _residual_maps(self.problem, self.truth, r, g, e, band)[:, :, 0]
+        return 0.5 * self.truth.rho * np.sum(np.abs(z) ** 2, axis=1)
+
+
+def _ref_interior(K_s: int, m: int) -> np.ndarray:
+    """Interior points of the minimal transition ``I(m, m)`` elevated to degree ``K_s``."""
+    c = np.concatenate([np.zeros(m), np.ones(m)])
+    while c.size - 1 < K_s:
+        c = bz.elevate(c)
+    return c[m : K_s + 1 - m]
+
+
+def _column_polys(problem: Problem, K: int, m: int, with_p: bool, need_state: bool):
+    """Bernstein polynomials (degree K) of v and the model state for the reference and every
+    unit free point, rows ``[reference, s-columns..., p-columns...]``.
+
+    Returns ``(rigid_v, modal_v, rigid_x, modal_x, active, n_s, n_p)``: ``rigid_v`` (rows, K+1),
+    ``modal_v[j]`` (rows, K+1) complex for active mode ``j`` (to be multiplied by ``E_j``);
+    ``rigid_x`` (2N+2, rows, K+1), ``modal_x[j]`` (2N+2, rows, K+1) or ``None``.
+    """
+    be = Float64Backend(K)
+    sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+    n = problem.n_modes
+    K_s = K - 1
+    n_s = K_s + 1 - 2 * m
+    n_p = (K + 1 - 2 * m) if with_p else 0
+    S = np.zeros((1 + n_s, K_s + 1))
+    S[0, m : K_s + 1 - m] = _ref_interior(K_s, m)
+    S[0, K_s + 1 - m :] = 1.0
+    S[1:, m : K_s + 1 - m] = np.eye(n_s)
+    x0, x1, T = problem.x0, problem.x1, problem.T
+    r0 = x1[0] - x1[1] * T - x0[0]
+    r1 = (x1[1] - x0[1]) * T
+    sr = bz.multiply_linear(S, r0, r1)
+    s_fit = bz.elevate(S)
+    if n_p:
+        Pp = np.zeros((n_p, K + 1))
+        Pp[:, m : K + 1 - m] = np.eye(n_p)
+        sr = np.concatenate([sr, Pp])
+        s_fit = np.concatenate([s_fit, np.zeros((n_p, K + 1))])
+    e = _mode_weights(problem)
+    active = [j for j in range(n) if e[j] != 0]
+    rigid_v = flat.rigid_control(be, sc, sr)
+    s_c = s_fit.astype(complex)
+    modal_v = {j: flat.modal_control(be, sc, j, s_c) for j in active}
+    rigid_x = modal_x = None
+    if need_state:
+        rigid_x = np.array(flat.rigid_state(be, sc, sr))
+        modal_x = {j: np.array(flat.modal_state(be, sc, j, s_c)) for j in active}
+    return rigid_v, modal_v, rigid_x, modal_x, active, n_s, n_p
+
+
+def _eval_polys(rigid: np.ndarray, modal: dict, e: np.ndarray, problem: Problem, t: np.ndarray):
+    """Values at times ``t`` of ``R(tau) + Re sum_j E_j e^{i w_j (t - t0)} G_j(tau)``.
+
+    ``rigid``: (..., rows, K+1); returns (..., len(t), rows).
+    """
+    K = rigid.shape[-1] - 1
+    tau = (t - problem.t0) / problem.T
+    B = bz.basis_matrix(K, tau)  # (nt, K+1)
+    out = np.einsum("tk,...rk->...tr", B, rigid)
+    for j, g in modal.items():
+        ph = e[j] * np.exp(1j * problem.omega[j] * (t - problem.t0))
+        vals = np.einsum("tk,...rk->...tr", B, g)
+        out = out + (ph[:, None] * vals).real
+    return out
+
+
+def _need(opt: Optimal) -> set:
+    need = {"acceleration"}
+    for key, q in LIMITS.items():
+        if getattr(opt, key) is not None:
+            need.add(q)
+    if opt.objective in ("torque", "root_moment"):
+        need.add(opt.objective)
+    return need
+
+
+def _fine_band(opt: Optimal, truth: HubBeam, T: float, K: int) -> np.ndarray:
+    """Frequency errors on which the optimizer checks its own band: the phase
+    ``omega (1 + e) T`` of every truth mode whose residual can matter moves by at most
+    0.25 rad between neighbours (at least 101 and at most 2001 points)."""
+    if not opt.robust:
+        return np.zeros(1)
+    r = opt.robust
+    w = truth.omega * (1 + r)
+    rel = w[w * T <= 10 * K + 60]
+    need = math.ceil(2 * r * float(np.max(rel, initial=0.0)) * T / 0.25) + 1
+    return np.linspace(-r, r, min(max(101, need, opt.band_points), 2001))
+
+
+def _initial_band(opt: Optimal) -> np.ndarray:
+    if not opt.robust:
+        return np.zeros(1)
+    return np.linspace(-opt.robust, opt.robust, opt.band_points)
+
+
+def _build_maps(opt: Optimal, model: HubBeam, problem: Problem, grid_factor: int = 1) -> _Maps:
+    n = problem.n_modes
+    K = opt.degree(n)
+    m = opt.order(n)
+    T = problem.T
+    general = not problem.is_rest_to_rest
+    need = _need(opt)
+    state_needed = bool(need & {"torque", "root_moment", "tip_deflection"})
+    rigid_v, modal_v, rigid_x, modal_x, _, n_s, n_p = _column_polys(
+        problem, K, m, general, state_needed
+    )
+    e = _mode_weights(problem)
+    truth = truth_model(model, opt.truth_modes)
+    M = truth.n_modes
+    # scales
+    x0, x1 = problem.x0, problem.x1
+    r0 = x1[0] - x1[1] * T - x0[0]
+    r1 = (x1[1] - x0[1]) * T
+    amp = max(abs(r0), abs(r1), float(np.max(np.abs(e), initial=0.0)), 1e-300)
+    v_scale = amp / T**2
+    # truth modes beyond the model: dynamic (resolved) or quasi-static
+    w_model = float(np.max(model.omega)) if general else 0.0
+    w_cut = w_model + (8 * K + 40) / T
+    extra = np.arange(n, M)
+    dyn = extra[truth.omega[extra] <= w_cut]
+    qs = extra[truth.omega[extra] > w_cut]
+    w_res = max(w_model, float(np.max(truth.omega[dyn], initial=0.0)))
+    base_grid = opt.grid or max(256, 3 * K)
+    G = int(max(base_grid * grid_factor, math.ceil(w_res * T / 4.0)))
+    G = min(G, 200_000)
+    edges = np.linspace(problem.t0, problem.t1, G + 1)
+    g8, w8 = np.polynomial.legendre.leggauss(8)
+    h = T / G
+    nodes = (edges[:-1, None] + 0.5 * h * (g8 + 1.0)).ravel()
+    weights = np.tile(0.5 * h * w8, G)
+    v_nodes = None
+    if general or (state_needed and dyn.size):
+        v_nodes = _eval_polys(rigid_v, modal_v, e, problem, nodes)  # (n_nodes, rows)
+    v_grid = _eval_polys(rigid_v, modal_v, e, problem, edges)
+    outputs = {"acceleration": (v_grid[:, 0], v_grid[:, 1:])}
+    if state_needed:
+        xs = _eval_polys(rigid_x, {j: g for j, g in modal_x.items()}, e, problem, edges)
+        # xs: (2N+2, nt, rows); add the free motion through x0 to the reference
+        from .trajectory import free_motion
+
+        fm = free_motion(problem.omega, x0, problem.t0, edges)
+        xs[:, :, 0] += fm
+        xi_model = xs[2::2]  # (N, nt, rows)
+        # forced response of the dynamic extra truth modes by cumulative quadrature
+        xi_dyn = np.zeros((dyn.size, G + 1, v_grid.shape[1]))
+        for pos, k in enumerate(dyn):
+            wk = truth.omega[k]
+            ph = (np.exp(1j * wk * (nodes - problem.t0)) * weights).reshape(G, 8)
+            part = np.einsum("gq,gqr->gr", ph, v_nodes.reshape(G, 8, -1))
+            cum = np.concatenate([np.zeros((1, part.shape[1])), np.cumsum(part, axis=0)])
+            z = 1j * truth.b[k] * np.exp(-1j * wk * (edges - problem.t0))[:, None] * cum
+            xi_dyn[pos] = z.real
+        vpp = None
+        if qs.size and not general:
+            d2 = bz.derivative(bz.derivative(rigid_v)) / T**2
+            vpp = _eval_polys(d2, {}, e, problem, edges)
+        elif qs.size:
+            vpp = np.zeros_like(v_grid)
+        bq, wq = truth.b[qs], truth.omega[qs]
+        if "torque" in need:
+            jr = truth.rigid_inertia
+            if jr is None:
+                raise ValueError(
+                    "a torque limit or objective needs the hub inertia: give "
+                    "Beam(..., hub_inertia=J0) or HubBeam.from_modal(..., hub_inertia=J0)"
+                )
+            coup = truth.rho * truth.b * truth.omega
+            tq = jr * v_grid + np.einsum("j,jtr->tr", coup[:n], xi_model)
+            tq = tq + np.einsum("j,jtr->tr", coup[dyn], xi_dyn)
+            if qs.size:
+                tq = tq + truth.rho * np.sum(bq**2) * v_grid
+                tq = tq - truth.rho * np.sum(bq**2 / wq**2) * vpp
+            outputs["torque"] = (tq[:, 0], tq[:, 1:])
+        for name in ("root_moment", "tip_deflection"):
+            if name not in need:
+                continue
+            if truth.modes is None:
+                raise ValueError(
+                    f"a {name.replace('_', ' ')} limit or objective needs mode shapes"
+                )
+            if name == "root_moment":
+                gain = truth.beam.EI * np.asarray(truth.modes.root_curvature, dtype=float)
+            else:
+                gain = np.asarray(truth.modes.tip, dtype=float)
+            gq = gain / truth.omega  # multiplies xi
+            q = np.einsum("j,jtr->tr", gq[:n], xi_model)
+            q = q + np.einsum("j,jtr->tr", gq[dyn], xi_dyn)
+            if qs.size:
+                c0 = np.sum(gq[qs] * bq / wq)
+                c2 = np.sum(gq[qs] * bq / wq**3)
+                q = q + c0 * v_grid - c2 * vpp
+            outputs[name] = (q[:, 0], q[:, 1:])
+    if general:
+        q_nodes, q_weights = nodes, weights
+        v_q = v_nodes
+    else:  # v is a polynomial of degree K: K + 8 Gauss nodes integrate v^2 exactly
+        g, w = _gauss(K + 8)
+        q_nodes = problem.t0 + 0.5 * T * (g + 1.0)
+        q_weights = 0.5 * T * w
+        v_q = _eval_polys(rigid_v, modal_v, e, problem, q_nodes)
+    scales = {
+        "acceleration": v_scale,
+        "torque": v_scale * (truth.rigid_inertia or 1.0) if "torque" in need else 1.0,
+    }
+    for name in ("root_moment", "tip_deflection"):
+        if name in outputs:
+            scales[name] = max(float(np.max(np.abs(outputs[name][0]))), 1e-300)
+    return _Maps(
+        n_free_s=n_s,
+        n_free_p=n_p,
+        s_ref=_ref_interior(K - 1, m),
+        quad_w=q_weights,
+        v_quad=(v_q[:, 0], v_q[:, 1:]),
+        grid_t=edges,
+        outputs=outputs,
+        polys=(rigid_v, modal_v, e),
+        truth=truth,
+        problem=problem,
+        fine_band=_fine_band(opt, truth, T, K),
+        scales=scales,
+    )
+
+
+def _residual_maps(problem, truth, rigid_v, modal_v, e, band):
+    """``z_k(t1) - z_k^1`` for every truth mode and band error: (n_e, M, rows) complex, the
+    reference in column 0 (with the free motion and the target), the free columns after."""
+    T = problem.T
+    M = truth.n_modes
+    n = problem.n_modes
+    w = np.outer(1.0 + band, truth.omega)  # (n_e, M)
+    a = (w * T).ravel()
+    acc = _fourier(a, rigid_v)
+    for j, g in modal_v.items():
+        aj = problem.omega[j] * T
+        acc = (
+            acc
+            + 0.5 * e[j] * _fourier(a + aj, g)
+            + 0.5 * np.conj(e[j]) * _fourier(a - aj, np.conj(g))
+        )
+    acc = acc.reshape(band.size, M, -1)
+    ph = np.exp(-1j * w * T)
+    z = 1j * truth.b[None, :, None] * T * ph[:, :, None] * acc
+    z0 = np.zeros(M, dtype=complex)
+    z1 = np.zeros(M, dtype=complex)
+    z0[:n] = problem.x0[2::2] + 1j * problem.x0[3::2]
+    z1[:n] = problem.x1[2::2] + 1j * problem.x1[3::2]
+    z[:, :, 0] += ph * z0[None, :] - z1[None, :]
+    return z
+
+
+# -- the convex program --------------------------------------------------------------------
+
+
+@dataclass
+class _Solution:
+    c: np.ndarray
+    value: float
+    band: np.ndarray
+
+
+def _basis(maps: _Maps):
+    """An orthonormal basis of the control's free directions (SVD of the quadrature columns).
+
+    Returns ``Q`` (free points x rank): ``c = Q d`` with ``int (v - v_ref)^2 = |d|^2 v_scale^2 T``.
+    Directions below ``SVD_CUTOFF`` of the largest are dropped: there the float64 columns
+    are rounding noise, which a solver would exploit.
+    """
+    _, A = maps.v_quad
+    X = np.sqrt(maps.quad_w)[:, None] * A
+    _, s, vt = np.linalg.svd(X, full_matrices=False)
+    keep = s > SVD_CUTOFF * s[0]
+    scale = maps.scales["acceleration"] * math.sqrt(maps.grid_t[-1] - maps.grid_t[0])
+    return vt[keep].T / s[keep] * scale
+
+
+def _solve_once(maps, Q, limits, objective, cap, band):
+    """:func:`_solve_program`; for the residual objective retried with the residual rows
+    scaled up 1e3, 1e6, 1e9 when the solver fails (its optimum is then far below the
+    reference member's residual)."""
+    out = _solve_program(maps, Q, limits, objective, cap, band, 1.0)
+    if objective == "residual" and cap is None:
+        for boost in (1e3, 1e6, 1e9):
+            if out is not None:
+                break
+            out = _solve_program(maps, Q, limits, objective, cap, band, boost)
+    return out
+
+
+def _solve_program(maps, Q, limits, objective, cap, band, boost):
+    """One convex program on the band errors ``band``; ``None`` if infeasible.
+
+    ``cap``: bound on the residual vector ``|z(t1) - z1|`` (``sqrt(2 E / rho)``) or ``None``.
+    Returns ``(c, value)`` with ``value`` in the objective's units (the residual objective:
+    the worst ``|z(t1) - z1|``).
+    """
+    import cvxpy as cp
+
+    r = Q.shape[1]
+    d = cp.Variable(r)
+    # a trust region far outside any useful plan (|v| ~ 1e3 v_scale) keeps degenerate
+    # programs (a residual driven to zero) bounded
+    cons = [cp.norm(d, 2) <= 1e3]
+    exprs = {}
+    for name, (q0, A) in maps.outputs.items():
+        sc = maps.scales[name]
+        exprs[name] = (q0 / sc, (A @ Q) / sc, sc)
+    for name, bound in limits.items():
+        q0, AQ, sc = exprs[name]
+        cons.append(cp.abs(q0 + AQ @ d) <= bound / sc)
+    cones = None
+    if cap is not None or objective == "residual":
+        z = maps.residual_rows(band)  # (n_e, M, rows)
+        zq = np.concatenate([z.real, z.imag], axis=1)  # (n_e, 2M, rows)
+        unit = cap if cap is not None else max(float(np.max(np.abs(zq[:, :, 0]))), 1e-300)
+        unit = unit / boost
+        b0 = zq[:, :, 0] / unit
+        AQ = np.einsum("emr,rk->emk", zq[:, :, 1:], Q) / unit
+        # rows that cannot reach 1e-6 of the bound for any plausible |d| are left out
+        size = np.abs(b0) + 100.0 * np.linalg.norm(AQ, axis=2)
+        cones = [(b0[i, size[i] > 1e-6], AQ[i, size[i] > 1e-6]) for i in range(band.size)]
+    if cap is not None:
+        for b, A in cones:
+            if b.size:
+                cons.append(cp.norm(b + A @ d, 2) <= 1.0)
+    v0, Av = maps.v_quad
+    vs = maps.scales["acceleration"]
+    span = maps.grid_t[-1] - maps.grid_t[0]
+    if objective == "energy":
+        wq = np.sqrt(maps.quad_w) / (vs * math.sqrt(span))
+        goal = cp.sum_squares(wq * v0 + ((wq[:, None] * Av) @ Q) @ d)
+        unit_goal = vs**2 * span
+    elif objective == "residual":
+        u = cp.Variable()
+        for b, A in cones:
+            if b.size:
+                cons.append(cp.norm(b + A @ d, 2) <= u)
+        goal = u
+        unit_goal = unit
+    else:
+        name = "acceleration" if objective == "peak" else objective
+        q0, AQ, sc = exprs[name]
+        tvar = cp.Variable()
+        cons.append(cp.abs(q0 + AQ @ d) <= tvar)
+        goal = tvar
+        unit_goal = sc
+    prob = cp.Problem(cp.Minimize(goal), cons)
+    try:
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError:
+        return None
+    if prob.status not in _SOLVER_OK or d.value is None:
+        return None
+    return Q @ d.value, float(prob.value) * unit_goal
+
+
+def _solve(opt, maps, limits, objective, cap, band=None) -> _Solution | None:
+    """Solve, imposing the band on a growing set of errors (an exchange method).
+
+    The band starts as ``band`` (default: ``band_points`` uniform errors). After each solve
+    the member's residual is evaluated on the fine band (:func:`_fine_band`); errors where it
+    exceeds the bound (or, for the residual objective, the optimum) by more than 2% are
+    added at the local maxima, and the program is solved again (at most 8 rounds).
+    """
+    Q = _basis(maps)
+    rho = maps.truth.rho
+    pts = _initial_band(opt) if band is None else np.asarray(band, dtype=float)
+    uses_band = cap is not None or objective == "residual"
+    for _ in range(8):
+        out = _solve_once(maps, Q, limits, objective, cap, pts)
+        if out is None:
+            return None
+        c, value = out
+        if not uses_band or not opt.robust:
+            break
+        fine = maps.fine_band
+        energy = maps.solution_residual(c, fine)
+        bound = 0.5 * rho * (cap if cap is not None else value) ** 2
+        over = energy > bound * 1.02
+        if not np.any(over):
+            break
+        inner = np.flatnonzero(
+            over
+            & (energy >= np.concatenate([[-np.inf], energy[:-1]]))
+            & (energy >= np.concatenate([energy[1:], [-np.inf]]))
+        )
+        inner = inner[np.argsort(energy[inner])[::-1][:8]]
+        add = fine[inner]
+        pts = np.unique(np.concatenate([pts, add]))
+    if objective == "residual":
+        value = 0.5 * rho * value**2
+    return _Solution(c=c, value=value, band=pts)
+
+
+def _limits(opt: Optimal) -> dict:
+    return {LIMITS[k]: getattr(opt, k) for k in LIMITS if getattr(opt, k) is not None}
+
+
+def _residual_cap(opt: Optimal, truth: HubBeam) -> float | None:
+    if opt.max_residual_energy is None:
+        return None
+    return math.sqrt(2.0 * opt.max_residual_energy / truth.rho)
+
+
+def _plan_from(opt, maps, sol, model, problem, peaks=None) -> OptimalPlan:
+    n = problem.n_modes
+    ns = maps.n_free_s
+    s_int = np.array(maps.s_ref + sol.c[:ns])
+    p_int = np.array(sol.c[ns:]) if maps.n_free_p else None
+    for arr in (s_int, p_int):
+        if arr is not None:
+            arr.setflags(write=False)
+    return OptimalPlan(
+        name=opt.name,
+        optimal=opt,
+        flat_degree=opt.degree(n),
+        order=opt.order(n),
+        s_interior=s_int,
+        p_interior=p_int,
+        predicted=sol.value,
+        model=model,
+        problem=problem,
+        band_grid=sol.band if opt.robust else None,
+        checked_peaks=dict(peaks or {}),
+    )
+
+
+_KEY_OF = {v: k for k, v in LIMITS.items()}
+
+
+def _diagnose(opt, maps, limits, cap, T) -> InfeasibleError:
+    """Name the binding limits of an infeasible request (each tried alone)."""
+    if cap is not None and _solve(opt, maps, {}, "residual", cap) is None:
+        least = _solve(opt, maps, {}, "residual", None)
+        value = None if least is None else least.value
+        txt = "" if value is None else f" (the least worst residual is {value:.3g} J)"
+        return InfeasibleError(
+            f"max_residual_energy={opt.max_residual_energy:g} J cannot be met in {T:g} s{txt}",
+            ("max_residual_energy",),
+            {} if value is None else {"max_residual_energy": value},
+        )
+    binding, least = [], {}
+    for name, bound in limits.items():
+        if _solve(opt, maps, {name: bound}, "peak", cap) is None:
+            binding.append(_KEY_OF[name])
+            sol = _solve(opt, maps, {}, {"acceleration": "peak"}.get(name, name), cap)
+            if sol is not None:
+                least[_KEY_OF[name]] = sol.value
+    if not binding:
+        binding = [_KEY_OF[nm] for nm in limits]
+    parts = []
+    for k in binding:
+        extra = f" (the least is {least[k]:.4g})" if k in least else ""
+        parts.append(f"{k}={getattr(opt, k):g}{extra}")
+    joint = " together" if len(binding) > 1 else ""
+    extra = " with max_residual_energy" if cap is not None else ""
+    return InfeasibleError(
+        f"no plan of {T:g} s meets {', '.join(parts)}{joint}{extra}", tuple(binding), least
+    )
+
+
+def _prepare(opt: Optimal, model: HubBeam, problem: Problem) -> OptimalPlan:
+    if not isinstance(model, HubBeam):
+        raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
+    truth = truth_model(model, opt.truth_modes)
+    cap = _residual_cap(opt, truth)
+    wanted = _limits(opt)
+    effective = dict(wanted)
+    T = problem.T
+    peaks: dict = {}
+    band = None
+    for attempt in range(MAX_REFINEMENTS + 1):
+        maps = _build_maps(opt, model, problem, grid_factor=2**attempt)
+        sol = _solve(opt, maps, effective, opt.objective, cap, band)
+        if sol is None:
+            raise _diagnose(opt, maps, effective, cap, T)
+        band = sol.band
+        plan = _plan_from(opt, maps, sol, model, problem)
+        if not wanted:
+            return plan
+        peaks = dense_peaks(plan, model, problem, truth, tuple(wanted))
+        over = {
+            k: peaks[k] / wanted[k] for k in wanted if peaks[k] > wanted[k] * (1 - LIMIT_MARGIN)
+        }
+        if not over:
+            return _plan_from(opt, maps, sol, model, problem, peaks)
+        for k, ratio in over.items():
+            effective[k] = effective[k] / ratio * (1 - 1e-4)
+    names = ", ".join(f"{_KEY_OF[k]}={wanted[k]:g} (dense peak {peaks[k]:.6g})" for k in over)
+    raise InfeasibleError(
+        f"the plan of {T:g} s could not be brought within {names} after "
+        f"{MAX_REFINEMENTS} refinements",
+        tuple(_KEY_OF[k] for k in over),
+    )
+
+
+def dense_peaks(plan, model: HubBeam, problem: Problem, truth: HubBeam, which) -> dict:
+    """Peaks of the limited quantities, by the independent simulator on the truth model.
+
+    ``v`` from the verified plan; the truth state from :func:`hubbeam.simulate.simulate` at
+    dense output times (at least 20001, 8 per period of the fastest truth mode up to 200001),
+    then local refinement of ``|v|`` at its largest samples.
+    """
+    from .simulate import simulate
+
+    view = _PlanView.build(plan, model, problem)
+    out = {}
+    if "acceleration" in which:
+        out["acceleration"] = view.peak_control
+    rest = [w for w in which if w != "acceleration"]
+    if rest:
+        cycles = float(np.max(truth.omega)) * problem.T / (2 * np.pi)
+        n = int(min(max(20001, 8 * cycles), 200001))
+        times = np.linspace(problem.t0, problem.t1, n)
+        x0 = embed(problem.x0, truth.n_states)
+        sim = simulate(truth, view.control, x0, (problem.t0, problem.t1), times=times)
+        v = view.control(times)
+        for name in rest:
+            if name == "torque":
+                q = truth.torque(v, sim.x)
+            elif name == "root_moment":
+                q = truth.root_moment(sim.x)
+            else:
+                q = truth.tip_deflection(sim.x)
+            out[name] = float(np.max(np.abs(q)))
+    return out
