@@ -48,7 +48,7 @@ from .io import (
 from .model import HubBeam
 from .trajectory import FreeMotionBlend, MinimalPolynomial, RobustPolynomial, SmoothTransition
 
-__all__ = ["build_parser", "main"]
+__all__ = ["add_compare_parser", "build_parser", "main", "run_compare"]
 
 #: Figures written by ``slew`` and ``steer`` (key in ``maneuver.json`` -> file name).
 FIGURES = {
@@ -287,11 +287,111 @@ def _add_compare(sub: Any, argv: Sequence[str] | None) -> None:
     words = sys.argv[1:] if argv is None else argv
     command = next((a for a in words if not a.startswith("-")), None)
     if command == "compare":
-        from .compare import add_compare_parser
-
         add_compare_parser(sub)
     else:  # listed in --help; never run (the real parser is used when asked for)
         sub.add_parser("compare", help=COMPARE_HELP)
+
+
+def add_compare_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``compare`` on an ``argparse`` sub-parsers object; returns the parser.
+
+    The parser's default ``func`` is :func:`run_compare`; ``args.func(args)`` or
+    ``args.func(args, progress)`` runs it and returns the exit status. Bad values raise
+    ``ValueError`` (a ``BeamFileError`` for a bad ``--beam`` file), which the caller maps to
+    exit status 2.
+    """
+    p = subparsers.add_parser(
+        "compare",
+        help="compare hubbeam's plan with Gramian, ZV/ZVD shaping and python-control",
+        description=(
+            "Plan one rest-to-rest slew with hubbeam, the minimum-energy Gramian control, "
+            "ZV/ZVD input shaping and python-control's flatsys, and measure all of them on the "
+            "N-mode model and on a truth model."
+        ),
+    )
+    p.add_argument("--beam", default=None, help="beam TOML file (default: the lab arm)")
+    p.add_argument("--angle", type=float, default=90.0, help="slew angle [deg] (default 90)")
+    p.add_argument(
+        "--time",
+        "--duration",
+        dest="duration",
+        type=float,
+        default=2.0,
+        help="duration [s] (default 2)",
+    )
+    p.add_argument("-n", "--modes", type=int, default=3, help="planned modes N (default 3)")
+    p.add_argument("--truth-modes", type=int, default=60, help="truth modes M (default 60)")
+    p.add_argument(
+        "--errors", type=int, default=21, help="points of the -10%%..+10%% sensitivity (21)"
+    )
+    p.add_argument(
+        "--profile", choices=_shaping_profiles(), default="smooth", help="shaping profile"
+    )
+    p.add_argument(
+        "--methods", default=",".join(_compare_methods()), help="comma-separated methods"
+    )
+    p.add_argument("-o", "--out", default=None, help="directory for JSON, CSV and figures")
+    p.add_argument("--no-plot", action="store_true", help="skip the figures")
+    p.add_argument(
+        "--force", action="store_true", help="replace earlier compare_N<N>.* files in --out"
+    )
+    p.set_defaults(func=run_compare)
+    return p
+
+
+def run_compare(args: argparse.Namespace, progress: Any = None) -> int:
+    """Run ``hubbeam compare`` from parsed arguments; print the table; return 0.
+
+    ``progress``, if given, is passed to :func:`compare` (``progress(fraction, label)``), so
+    this is also the ``func(args, progress)`` of ``hubbeam``'s command-line dispatch.
+    """
+    from .compare import compare
+
+    beam = lab_arm() if args.beam is None else load_beam(args.beam)
+    if args.errors < 1:
+        raise ValueError(f"--errors must be >= 1, got {args.errors}")
+    if args.out is not None and not getattr(args, "force", False):
+        old = sorted(Path(args.out).glob(f"compare_N{args.modes}.*")) + sorted(
+            Path(args.out).glob(f"compare_*_N{args.modes}.png")
+        )
+        if old:
+            raise ValueError(
+                f"{old[0]} exists; use --force to replace the earlier comparison files"
+            )
+    errors = np.linspace(-0.1, 0.1, args.errors) if args.errors > 1 else np.zeros(1)
+    result = compare(
+        beam,
+        math.radians(args.angle),
+        args.duration,
+        args.modes,
+        truth_modes=args.truth_modes,
+        frequency_errors=errors,
+        methods=[m.strip() for m in args.methods.split(",") if m.strip()],
+        shaping_profile=args.profile,
+        progress=progress,
+    )
+    print(result.to_table())
+    if args.out is not None:
+        out = Path(args.out)
+        stem = f"compare_N{args.modes}"
+        written = [result.to_json(out / f"{stem}.json"), result.to_csv(out / f"{stem}.csv")]
+        if not args.no_plot:
+            written += result.plot(out)
+        for pth in written:
+            print(f"wrote {pth}")
+    return 0
+
+
+def _shaping_profiles() -> tuple[str, ...]:
+    from .shaping import PROFILES
+
+    return PROFILES
+
+
+def _compare_methods() -> tuple[str, ...]:
+    from .compare import METHODS
+
+    return METHODS
 
 
 def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:

@@ -59,16 +59,9 @@ The command line ``hubbeam compare`` is :func:`compare_main` (or register the su
 
 from __future__ import annotations
 
-import argparse
-import csv
-import io
 import itertools
-import json
 import math
 import os
-import sys
-import time
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -76,16 +69,16 @@ from pathlib import Path
 import numpy as np
 
 from . import _validate as val
-from .beam import Beam, lab_arm
+from .beam import Beam
 from .errors import UncontrollableError
 from .gramian import minimum_energy
-from .io import atomic_path, atomic_write_text
 from .model import HubBeam
 from .shaping import PROFILES, shaped_rest_to_rest
 from .simulate import simulate
 
 __all__ = [
     "METHODS",
+    "METRICS",
     "Comparison",
     "MethodResult",
     "add_compare_parser",
@@ -109,7 +102,7 @@ METHODS = (
 _NAN = float("nan")
 
 #: Metrics written to the table, CSV and JSON (besides the sensitivity curves).
-_METRICS = (
+METRICS = (
     "duration",
     "extension",
     "terminal_error",
@@ -276,132 +269,37 @@ class Comparison:
         )
 
     def to_table(self) -> str:
-        """A plain-text table for the terminal."""
-        head = (
-            f"{self.beam}: {math.degrees(self.angle):g} deg in {self.duration:g} s, "
-            f"N = {self.n_modes} planned modes, truth M = {self.truth_modes} modes, "
-            f"shaping profile {self.shaping_profile}"
-        )
-        cols = [
-            ("method", 15, None),
-            ("T [s]", 7, "duration"),
-            ("term.err", 9, "terminal_error"),
-            ("resid E [J]", 11, "residual_energy"),
-            ("tip [m]", 9, "residual_tip"),
-            ("peak|v|", 9, "peak_control"),
-            ("int v^2", 9, "control_energy"),
-            ("peak tau", 9, "peak_torque"),
-            ("peak M", 9, "peak_root_moment"),
-            ("plan [s]", 9, "plan_time"),
-            ("precision", 10, None),
-        ]
-        lines = [head, " ".join(f"{c:>{w}}" if k else f"{c:<{w}}" for c, w, k in cols)]
-        notes = []
-        for r in self.rows:
-            cells = [f"{r.method:<15}"]
-            for _, w, key in cols[1:-1]:
-                x = getattr(r, key)
-                cells.append(f"{_fmt(x, key):>{w}}")
-            cells.append(f"{r.precision or r.status:>10}")
-            lines.append(" ".join(cells))
-            if r.status != "ok" or r.message:
-                notes.append(f"  {r.method}: [{r.status}] {r.message}")
-        if notes:
-            lines.append("notes:")
-            lines.extend(notes)
-        return "\n".join(lines)
+        """A plain-text table for the terminal (:func:`hubbeam.report.comparison_table`)."""
+        from .report import comparison_table
+
+        return comparison_table(self)
 
     def to_json(self, path: str | os.PathLike) -> Path:
-        """Write :meth:`to_dict` as JSON, atomically; return the path."""
-        text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
-        return _atomic_write(path, text)
+        """Write :meth:`to_dict` as JSON, atomically (:mod:`hubbeam.report`)."""
+        from .report import write_comparison_json
+
+        return write_comparison_json(self, path)
 
     def to_csv(self, path: str | os.PathLike) -> Path:
-        """Write one row per method (metrics, then the sensitivity curve), atomically."""
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        errs = [f"sensitivity_E[e={e:+.4f}]" for e in self.frequency_errors]
-        w.writerow(["method", "status", "precision", *_METRICS, *errs, "message"])
-        for r in self.rows:
-            sens = list(r.sensitivity) or [_NAN] * len(self.frequency_errors)
-            w.writerow(
-                [r.method, r.status, r.precision]
-                + [repr(float(getattr(r, k))) for k in _METRICS]
-                + [repr(float(x)) for x in sens]
-                + [r.message]
-            )
-        return _atomic_write(path, buf.getvalue())
+        """Write one row per method, atomically (:func:`hubbeam.report.write_comparison_csv`)."""
+        from .report import write_comparison_csv
+
+        return write_comparison_csv(self, path)
 
     def plot(self, directory: str | os.PathLike) -> list[Path]:
-        """Write the figures (PNG, Agg backend) into ``directory``; return their paths.
+        """Write the figures into ``directory`` (:func:`hubbeam.report.comparison_figures`)."""
+        from .report import comparison_figures
 
-        ``compare_controls_N<N>.png``: the controls overlaid. ``compare_sensitivity_N<N>.png``:
-        residual energy and tip amplitude against the frequency error (log scale).
-        """
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-
-        d = Path(directory)
-        d.mkdir(parents=True, exist_ok=True)
-        ok = [r for r in self.rows if r.ok and r.control is not None]
-        paths = []
-
-        fig = Figure(figsize=(8, 4.5))
-        FigureCanvasAgg(fig)
-        ax = fig.add_subplot(1, 1, 1)
-        for r in ok:
-            t = np.linspace(r.t0, r.t1, 2001)
-            ax.plot(t, r.control(t), label=f"{r.method} (T = {r.duration:.3g} s)", lw=1.2)
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("v = theta'' [rad/s^2]")
-        ax.set_title(
-            f"{self.beam}: {math.degrees(self.angle):g} deg in {self.duration:g} s, "
-            f"N = {self.n_modes}"
-        )
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-        paths.append(_atomic_figure(fig, d / f"compare_controls_N{self.n_modes}.png"))
-
-        fig = Figure(figsize=(10, 4.5))
-        FigureCanvasAgg(fig)
-        e = 100.0 * np.asarray(self.frequency_errors)
-        for k, (attr, label) in enumerate(
-            (("sensitivity", "residual energy [J]"), ("sensitivity_tip", "tip amplitude [m]"))
-        ):
-            ax = fig.add_subplot(1, 2, k + 1)
-            for r in ok:
-                y = np.asarray(getattr(r, attr), dtype=float)
-                if y.size == e.size:
-                    ax.semilogy(e, np.maximum(y, 1e-300), marker=".", label=r.method)
-            ax.set_xlabel("frequency error [%]")
-            ax.set_ylabel(label)
-            ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize=8)
-        fig.suptitle(
-            f"residual vibration on a {self.truth_modes}-mode truth, frequencies scaled by "
-            f"1 + e (N = {self.n_modes})"
-        )
-        paths.append(_atomic_figure(fig, d / f"compare_sensitivity_N{self.n_modes}.png"))
-        return paths
+        return comparison_figures(self, directory)
 
 
-# -- helpers: formatting and files -------------------------------------------------------------
+# -- helpers ------------------------------------------------------------------------------------
 
 
 def _ratio(a: float, b: float) -> float:
     if not (math.isfinite(a) and math.isfinite(b)) or b == 0:
         return _NAN
     return a / b
-
-
-def _fmt(x: float, key: str) -> str:
-    if not math.isfinite(x):
-        return "-"
-    if key in ("duration", "extension"):
-        return f"{x:.3f}"
-    if key == "plan_time":
-        return f"{x:.2e}"
-    return f"{x:.2e}" if (x != 0 and (abs(x) < 1e-2 or abs(x) >= 1e4)) or x == 0 else f"{x:.4g}"
 
 
 def _jsonable(obj):
@@ -415,20 +313,6 @@ def _jsonable(obj):
     if isinstance(obj, np.integer):
         return int(obj)
     return obj
-
-
-def _atomic_write(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` atomically (creating the directory), via :mod:`hubbeam.io`."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(p, text)
-    return p
-
-
-def _atomic_figure(fig, path: Path) -> Path:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")
-    return path
 
 
 # -- planning each method ----------------------------------------------------------------------
@@ -852,106 +736,19 @@ def compare(
 # -- command line ----------------------------------------------------------------------------
 
 
-def add_compare_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``compare`` on an ``argparse`` sub-parsers object; returns the parser.
+def add_compare_parser(subparsers):
+    """Register ``compare`` on an ``argparse`` sub-parsers object (see :mod:`hubbeam.cli`)."""
+    from .cli import add_compare_parser as add
 
-    The parser's default ``func`` is :func:`run_compare`; ``args.func(args)`` or
-    ``args.func(args, progress)`` runs it and returns the exit status. Bad values raise
-    ``ValueError`` (a ``BeamFileError`` for a bad ``--beam`` file), which the caller maps to
-    exit status 2.
-    """
-    p = subparsers.add_parser(
-        "compare",
-        help="compare hubbeam's plan with Gramian, ZV/ZVD shaping and python-control",
-        description=(
-            "Plan one rest-to-rest slew with hubbeam, the minimum-energy Gramian control, "
-            "ZV/ZVD input shaping and python-control's flatsys, and measure all of them on the "
-            "N-mode model and on a truth model."
-        ),
-    )
-    p.add_argument("--beam", default=None, help="beam TOML file (default: the lab arm)")
-    p.add_argument("--angle", type=float, default=90.0, help="slew angle [deg] (default 90)")
-    p.add_argument(
-        "--time",
-        "--duration",
-        dest="duration",
-        type=float,
-        default=2.0,
-        help="duration [s] (default 2)",
-    )
-    p.add_argument("-n", "--modes", type=int, default=3, help="planned modes N (default 3)")
-    p.add_argument("--truth-modes", type=int, default=60, help="truth modes M (default 60)")
-    p.add_argument(
-        "--errors", type=int, default=21, help="points of the -10%%..+10%% sensitivity (21)"
-    )
-    p.add_argument("--profile", choices=PROFILES, default="smooth", help="shaping profile")
-    p.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
-    p.add_argument("-o", "--out", default=None, help="directory for JSON, CSV and figures")
-    p.add_argument("--no-plot", action="store_true", help="skip the figures")
-    p.add_argument(
-        "--force", action="store_true", help="replace earlier compare_N<N>.* files in --out"
-    )
-    p.set_defaults(func=run_compare)
-    return p
-
-
-def run_compare(args: argparse.Namespace, progress=None) -> int:
-    """Run ``hubbeam compare`` from parsed arguments; print the table; return 0.
-
-    ``progress``, if given, is passed to :func:`compare` (``progress(fraction, label)``), so
-    this is also the ``func(args, progress)`` of ``hubbeam``'s command-line dispatch.
-    """
-    if args.beam is None:
-        beam = lab_arm()
-    else:
-        from .beamfile import load_beam
-
-        beam = load_beam(args.beam)
-    if args.errors < 1:
-        raise ValueError(f"--errors must be >= 1, got {args.errors}")
-    if args.out is not None and not getattr(args, "force", False):
-        old = sorted(Path(args.out).glob(f"compare_N{args.modes}.*")) + sorted(
-            Path(args.out).glob(f"compare_*_N{args.modes}.png")
-        )
-        if old:
-            raise ValueError(
-                f"{old[0]} exists; use --force to replace the earlier comparison files"
-            )
-    errors = np.linspace(-0.1, 0.1, args.errors) if args.errors > 1 else np.zeros(1)
-    result = compare(
-        beam,
-        math.radians(args.angle),
-        args.duration,
-        args.modes,
-        truth_modes=args.truth_modes,
-        frequency_errors=errors,
-        methods=[m.strip() for m in args.methods.split(",") if m.strip()],
-        shaping_profile=args.profile,
-        progress=progress,
-    )
-    print(result.to_table())
-    if args.out is not None:
-        out = Path(args.out)
-        stem = f"compare_N{args.modes}"
-        written = [result.to_json(out / f"{stem}.json"), result.to_csv(out / f"{stem}.csv")]
-        if not args.no_plot:
-            written += result.plot(out)
-        for pth in written:
-            print(f"wrote {pth}")
-    return 0
+    return add(subparsers)
 
 
 def compare_main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``hubbeam compare`` (``argv`` excludes the program and command names).
+    """``hubbeam compare ARGS`` (``argv`` excludes the program and command names).
 
-    Returns the exit status: 0 on success, 2 on bad arguments or input.
+    The command line lives in :mod:`hubbeam.cli`; this is ``hubbeam.cli.main(["compare",
+    *argv])``, kept for callers of earlier versions. Returns the exit status.
     """
-    parser = argparse.ArgumentParser(prog="hubbeam compare")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_compare_parser(sub)
-    args = parser.parse_args(["compare", *(argv or [])])
-    try:
-        return args.func(args)
-    except ValueError as exc:
-        print(f"hubbeam compare: error: {exc}", file=sys.stderr)
-        return 2
+    from .cli import main
+
+    return main(["compare", *(argv or [])])
