@@ -713,3 +713,23 @@ def test_replan_never_falls_back_to_the_default_family(tmp_path, real_records):
 def test_every_family_within_bounds_reads_back(tmp_path, real_records, name):
     p = tampered(tmp_path, real_records["slew"], _set("maneuver", "trajectory", name))
     assert read_maneuver(p).trajectory == name
+
+
+def test_writing_a_record_neither_simulates_nor_plans(monkeypatch, tmp_path):
+    import hubbeam.simulate
+    import hubbeam.spillover
+    import hubbeam.steer
+
+    def forbidden(*a, **k):  # pragma: no cover - reached only if the writer computes
+        raise AssertionError("a file writer must not simulate or plan")
+
+    m = fake_maneuver(n_modes=2)
+    s = sample_maneuver(m, n=101)
+    for mod, name in ((hubbeam.simulate, "simulate"), (hubbeam.spillover, "spillover")):
+        monkeypatch.setattr(mod, name, forbidden)
+    monkeypatch.setattr(hubbeam.steer, "steer", forbidden)
+    doc = maneuver_document(m, s, command="slew", inputs={}, files={"trajectory": "t.csv"})
+    assert doc["results"]["spillover"] is None  # not measured: the caller passes it
+    write_json(tmp_path / "maneuver.json", doc)
+    write_trajectory(tmp_path / "t.csv", s)
+    assert json.loads((tmp_path / "maneuver.json").read_text())["schema"] == SCHEMA

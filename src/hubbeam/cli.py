@@ -42,6 +42,7 @@ from .io import (
     output_directory,
     read_state,
     sample_maneuver,
+    spillover_truth_modes,
     write_json,
     write_trajectory,
 )
@@ -534,8 +535,20 @@ def _finish(
         "figures": dict(FIGURES),
         "animation": ANIMATION if animate else None,
     }
+    progress(0.45, "spillover on the truth model")
+    spill = None
+    if maneuver.model.beam is not None:
+        from .spillover import spillover
+
+        spill = spillover(maneuver, spillover_truth_modes(maneuver.model.n_modes))
     doc = maneuver_document(
-        maneuver, samples, command=command, inputs=inputs, files=files, version=__version__
+        maneuver,
+        samples,
+        command=command,
+        inputs=inputs,
+        files=files,
+        version=__version__,
+        spillover=spill,
     )
     with output_directory(out, force=args.force) as tmp:
         progress(0.5, "writing trajectory.csv")

@@ -414,16 +414,17 @@ def sample_maneuver(maneuver: Any, n: int | None = None) -> Samples:
         f_max = float(np.max(model.omega)) / (2 * math.pi)
         n = sample_count(maneuver.t1 - maneuver.t0, f_max, model.n_modes)
     t = np.linspace(maneuver.t0, maneuver.t1, n)
-    x = np.asarray(maneuver.state(t))
+    x = np.asarray(maneuver.state(t))  # evaluated once; the outputs follow from it
+    v = np.asarray(maneuver.control(t), dtype=float)
     theta, rate, q, qdot = model.physical(x)
     return Samples(
         t=t,
-        v=np.asarray(maneuver.control(t), dtype=float),
-        torque=np.asarray(maneuver.torque(t), dtype=float),
+        v=v,
+        torque=np.asarray(model.torque(v, x), dtype=float),
         theta=theta,
         theta_dot=rate,
-        tip_deflection=np.asarray(maneuver.tip_deflection(t), dtype=float),
-        root_moment=np.asarray(maneuver.root_moment(t), dtype=float),
+        tip_deflection=np.asarray(model.tip_deflection(x), dtype=float),
+        root_moment=np.asarray(model.root_moment(x), dtype=float),
         q=np.atleast_2d(q),
         qdot=np.atleast_2d(qdot),
     )
@@ -515,24 +516,30 @@ def spillover_truth_modes(n_modes: int) -> int:
     return max(60, n_modes + 20)
 
 
-def spillover_document(maneuver: Any) -> dict[str, Any]:
-    """The ``spillover`` block: vibration left in a truth model with more modes."""
-    from .spillover import spillover
+def spillover_document(spill: Any) -> dict[str, Any] | None:
+    """The ``spillover`` block from a :class:`hubbeam.spillover.Spillover` (None: not measured).
 
-    sp = spillover(maneuver, spillover_truth_modes(maneuver.model.n_modes))
+    Pure: the caller runs the truth-model simulation (:func:`hubbeam.spillover.spillover`,
+    with :func:`spillover_truth_modes` modes for the command line) and passes its result.
+    """
+    if spill is None:
+        return None
     return {
-        "truth_modes": sp.truth_modes,
-        "energy": sp.energy,
-        "energy_unmodelled": sp.energy_unmodelled,
-        "tip_amplitude": sp.tip_amplitude,
-        "root_moment_amplitude": sp.root_moment_amplitude,
+        "truth_modes": int(spill.truth_modes),
+        "energy": float(spill.energy),
+        "energy_unmodelled": float(spill.energy_unmodelled),
+        "tip_amplitude": float(spill.tip_amplitude),
+        "root_moment_amplitude": float(spill.root_moment_amplitude),
     }
 
 
-def results_document(maneuver: Any, samples: Samples) -> dict[str, Any]:
-    """The ``results`` block: peaks (over the samples of ``trajectory.csv``) and energies."""
+def results_document(maneuver: Any, samples: Samples, spill: Any = None) -> dict[str, Any]:
+    """The ``results`` block: peaks (over the samples of ``trajectory.csv``) and energies.
+
+    Nothing is simulated here: ``spill`` is the caller's spillover result (or None).
+    """
     return {
-        "spillover": spillover_document(maneuver),
+        "spillover": spillover_document(spill),
         "peak_control": float(maneuver.peak_control),
         "control_energy": float(maneuver.control_energy),
         "peak_torque": float(np.max(np.abs(samples.torque))),
@@ -576,6 +583,7 @@ def maneuver_document(
     inputs: Mapping[str, Any],
     files: Mapping[str, Any],
     version: str = "",
+    spillover: Any = None,
 ) -> dict[str, Any]:
     """The content of ``maneuver.json`` (schema ``hubbeam.maneuver`` version 1).
 
@@ -593,6 +601,9 @@ def maneuver_document(
         Names of the files written next to ``maneuver.json``.
     version : str
         The hubbeam version.
+    spillover : hubbeam.spillover.Spillover, optional
+        The truth-model check the caller ran; recorded in ``results.spillover`` (null when
+        not given). Writing a record never simulates or plans.
     """
     model = maneuver.model
     return {
@@ -614,7 +625,7 @@ def maneuver_document(
             "start": _physical_state(model, maneuver.x0),
             "end": _physical_state(model, maneuver.x1),
         },
-        "results": results_document(maneuver, samples),
+        "results": results_document(maneuver, samples, spillover),
         "verification": verification_document(maneuver),
         "files": dict(files),
         "units": dict(UNITS),
