@@ -716,18 +716,19 @@ def test_every_family_within_bounds_reads_back(tmp_path, real_records, name):
 
 
 def test_writing_a_record_neither_simulates_nor_plans(monkeypatch, tmp_path):
-    import hubbeam.simulate
-    import hubbeam.spillover
-    import hubbeam.steer
+    import importlib
+
+    sim_mod = importlib.import_module("hubbeam.simulate")
+    spill_mod = importlib.import_module("hubbeam.spillover")
+    steer_mod = importlib.import_module("hubbeam.steer")
 
     def forbidden(*a, **k):  # pragma: no cover - reached only if the writer computes
         raise AssertionError("a file writer must not simulate or plan")
 
     m = fake_maneuver(n_modes=2)
     s = sample_maneuver(m, n=101)
-    for mod, name in ((hubbeam.simulate, "simulate"), (hubbeam.spillover, "spillover")):
+    for mod, name in ((sim_mod, "simulate"), (spill_mod, "spillover"), (steer_mod, "steer")):
         monkeypatch.setattr(mod, name, forbidden)
-    monkeypatch.setattr(hubbeam.steer, "steer", forbidden)
     doc = maneuver_document(m, s, command="slew", inputs={}, files={"trajectory": "t.csv"})
     assert doc["results"]["spillover"] is None  # not measured: the caller passes it
     write_json(tmp_path / "maneuver.json", doc)
