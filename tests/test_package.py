@@ -1,0 +1,59 @@
+"""The package root: a lazy, fast import, the API by name, one version."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import subprocess
+import sys
+
+import pytest
+
+import hubbeam
+
+HEAVY = ("scipy.integrate", "scipy.special", "matplotlib", "flint", "cvxpy")
+
+
+def _loaded_after(code: str) -> list[str]:
+    probe = f"{code}\nimport sys\nprint(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
+    out = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=120
+    )
+    return out.stdout.split()
+
+
+def test_import_loads_none_of_the_heavy_libraries():
+    assert _loaded_after("import hubbeam") == []
+
+
+def test_help_loads_none_of_the_heavy_libraries():
+    code = "import contextlib, io\nfrom hubbeam import cli\n"
+    code += "with contextlib.suppress(SystemExit), contextlib.redirect_stdout(io.StringIO()):\n"
+    code += "    cli.main(['--help'])"
+    assert _loaded_after(code) == []
+
+
+def test_every_public_name_resolves():
+    for name in hubbeam.__all__:
+        if name in ("Optimal", "sensitivity", "Sensitivity"):
+            pytest.importorskip("hubbeam.optimal" if name == "Optimal" else "hubbeam.sensitivity")
+        assert getattr(hubbeam, name) is not None, name
+    assert set(hubbeam.__all__) <= set(dir(hubbeam))
+    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
+        hubbeam.nonexistent  # noqa: B018
+
+
+def test_functions_are_never_shadowed_by_their_modules():
+    import hubbeam.simulate
+    import hubbeam.spillover
+    import hubbeam.steer
+
+    for name in ("simulate", "steer", "spillover"):
+        assert callable(getattr(hubbeam, name)) and not isinstance(
+            getattr(hubbeam, name), type(sys)
+        ), name
+    assert hubbeam.simulation.simulate is hubbeam.simulate
+    assert hubbeam.steering.steer is hubbeam.steer
+
+
+def test_version_is_single_sourced():
+    assert hubbeam.__version__ == importlib.metadata.version("hubbeam")
