@@ -528,3 +528,36 @@ def test_simulator_is_independent_of_the_steering_code():
         if isinstance(node, ast.Import):
             assert all(not a.name.startswith("hubbeam") for a in node.names)
     assert math.isfinite(EPS)
+
+
+@pytest.mark.parametrize("nodes", [2, 3, 4])
+def test_convergence_order_of_the_verifier(nodes):
+    # The simulator verifies every plan: its composite n-point Gauss-Legendre rule must
+    # converge at order 2n. Reference: the exact state by mpmath quadrature at 40 digits
+    # of the variation-of-constants integrals (independent of the simulator's code).
+    import mpmath
+
+    mpmath.mp.dps = 40
+    model = HubBeam.from_modal([3.0, 7.5], [-0.6, -0.2])
+    a, T = 2.3, 2.0
+
+    def v(t):
+        return np.sin(a * t) + 0.3 * t**2
+
+    def vm(s):
+        return mpmath.sin(a * s) + mpmath.mpf(3) / 10 * s**2
+
+    ref = [mpmath.quad(lambda s: (T - s) * vm(s), [0, T]), mpmath.quad(vm, [0, T])]
+    for w, b in zip(model.omega, model.b, strict=True):
+        z = 1j * b * mpmath.quad(lambda s, w=w: mpmath.exp(-1j * w * (T - s)) * vm(s), [0, T])
+        ref += [z.real, z.imag]
+    exact = np.array([float(r) for r in ref])
+    errs = [
+        np.linalg.norm(
+            simulate(model, v, np.zeros(6), (0.0, T), panels=p, nodes_per_panel=nodes).x_final
+            - exact
+        )
+        for p in (16, 32)
+    ]
+    order = math.log2(errs[0] / errs[1])
+    assert abs(order - 2 * nodes) < 0.25, (order, errs)
