@@ -51,15 +51,16 @@ from __future__ import annotations
 import contextlib
 import math
 import numbers
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any, Union
 
 import numpy as np
-from flint import arb, arb_mat, ctx, fmpq, fmpq_mat, fmpz
+from flint import arb, arb_mat, fmpq, fmpq_mat, fmpz
 
 from .errors import PrecisionError, UncontrollableError
+from .numerics import working_precision
 from .policy import parse_precision
 
 __all__ = [
@@ -198,14 +199,9 @@ def _fmt(x: Scalar) -> str:
         return (arb(x) if isinstance(x, fmpq) else x).str(5, radius=False)
 
 
-@contextlib.contextmanager
-def _working_precision(bits: int) -> Iterator[None]:
-    old = ctx.prec
-    ctx.prec = int(bits)
-    try:
-        yield
-    finally:
-        ctx.prec = old
+def _working_precision(bits: int):
+    """python-flint's working precision for a block (:mod:`hubbeam.numerics`)."""
+    return working_precision(bits)
 
 
 # -- the linear system as exact sparse data ------------------------------------------------

@@ -59,7 +59,6 @@ The command line ``hubbeam compare`` is :func:`compare_main` (or register the su
 
 from __future__ import annotations
 
-import itertools
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -73,6 +72,7 @@ from .beam import Beam
 from .errors import UncontrollableError
 from .gramian import minimum_energy
 from .model import HubBeam
+from .numerics import gauss_legendre, panel_edges
 from .shaping import PROFILES, shaped_rest_to_rest
 from .simulate import simulate
 
@@ -436,28 +436,14 @@ def _inner_breaks(bp, t0, t1):
 def _control_stats(plan: _Plan, wmax: float) -> tuple[float, float]:
     """``(max |v|, int v^2)`` by composite Gauss-Legendre aligned to break points."""
     T = plan.t1 - plan.t0
-    edges = [plan.t0, plan.t1]
-    b = _inner_breaks(plan.breakpoints, plan.t0, plan.t1)
-    if b is not None:
-        edges = np.concatenate(([plan.t0], b, [plan.t1]))
-    edges = np.asarray(edges, dtype=float)
-    h = min(T / 400.0, 4.0 / wmax)
-    g, w = np.polynomial.legendre.leggauss(12)
-    pieces = []
-    for a, c in itertools.pairwise(edges):
-        m = max(1, math.ceil((c - a) / h))
-        pieces.append(np.linspace(a, c, m + 1)[:-1])
-    pieces.append(edges[-1:])
-    grid = np.concatenate(pieces)
-    lo, hi = grid[:-1], grid[1:]
-    half = 0.5 * (hi - lo)
+    edges = panel_edges(plan.t0, plan.t1, min(T / 400.0, 4.0 / wmax), plan.breakpoints)
     energy = 0.0
     peak = 0.0
     step = 200_000
-    for s in range(0, lo.size, step):
-        nodes = 0.5 * (lo[s : s + step] + hi[s : s + step])[:, None] + half[s : s + step, None] * g
+    for s in range(0, edges.size - 1, step):
+        nodes, weights = gauss_legendre(edges[s : s + step + 1], 12)
         v = plan.control(nodes)
-        energy += float(np.sum(half[s : s + step, None] * w * v**2))
+        energy += float(np.sum(weights * v**2))
         peak = max(peak, float(np.max(np.abs(v))))
     ends = plan.control(np.array([plan.t0, plan.t1]))
     peak = max(peak, float(np.max(np.abs(ends))))

@@ -38,13 +38,10 @@ def flat_coefficients(omega: np.ndarray, b: np.ndarray) -> np.ndarray:
     These are the corrected coefficients of (3.6) divided by ``c0`` (float64; they under-
     or overflow for many modes, where the normalized operators must be used instead).
     """
-    w2 = omega**2
-    out = np.empty_like(omega)
-    for j in range(omega.size):
-        others = np.delete(w2, j)
-        with np.errstate(over="ignore", under="ignore"):
-            out[j] = -np.prod(others / (others - w2[j])) / (omega[j] * b[j])
-    return out
+    from .numerics import flat_ratios
+
+    with np.errstate(over="ignore", under="ignore"):
+        return np.array(flat_ratios(np.asarray(omega, dtype=float), np.asarray(b, dtype=float)))
 
 
 # -- operator factors, in scaled time tau = (t - t0)/T ---------------------------------------

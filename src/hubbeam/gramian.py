@@ -41,6 +41,7 @@ import scipy.optimize
 from . import _validate as val
 from .errors import PrecisionError
 from .model import HubBeam
+from .numerics import free_motion, peak_abs, working_precision
 from .plan import SimulatedState
 from .policy import MAX_BITS as POLICY_MAX_BITS
 from .policy import bit_schedule, parse_precision
@@ -163,14 +164,7 @@ def gramian_closed_form(model: HubBeam, T: float) -> np.ndarray:
 
 def _free_float(model: HubBeam, x0: np.ndarray, T: float) -> np.ndarray:
     """``e^{A T} x0`` in closed form."""
-    out = np.empty_like(x0)
-    out[0] = x0[0] + T * x0[1]
-    out[1] = x0[1]
-    c, s = np.cos(model.omega * T), np.sin(model.omega * T)
-    xi, eta = x0[2::2], x0[3::2]
-    out[2::2] = c * xi + s * eta
-    out[3::2] = -s * xi + c * eta
-    return out
+    return free_motion(model.omega, x0, 0.0, T)
 
 
 # -- multiprecision (arb) ---------------------------------------------------------------------
@@ -184,11 +178,9 @@ def _solve_arb(
     Returns ``(mu, relative_terminal_error_bound, bits)`` where the bound is the error of the
     float64-rounded ``mu`` as a steering control, evaluated in arb.
     """
-    from flint import arb, arb_mat, ctx
+    from flint import arb, arb_mat
 
-    old = ctx.prec
-    ctx.prec = bits
-    try:
+    with working_precision(bits):
         n = omega.size
         m = 2 * n + 2
         Ta = arb(T)
@@ -266,8 +258,6 @@ def _solve_arb(
         err = float(err2.sqrt().upper())
         size = float(size2.sqrt().mid())
         return mu, err / max(size, 1e-300), bits
-    finally:
-        ctx.prec = old
 
 
 # -- the result ------------------------------------------------------------------------------
@@ -356,23 +346,11 @@ class MinimumEnergyControl(SimulatedState):
 
 
 def _peak(ctrl: MinimumEnergyControl) -> float:
+    """``max |v|``: 16 samples a period of the fastest mode, then local refinement."""
     T = ctrl.t1 - ctrl.t0
     wmax = float(np.max(ctrl.omega))
     n = int(min(2_000_000, max(2001, 16 * wmax * T / (2 * math.pi))))
-    t = np.linspace(ctrl.t0, ctrl.t1, n)
-    v = np.abs(ctrl.control(t))
-    k = int(np.argmax(v))
-    best = float(v[k])
-    lo, hi = t[max(k - 1, 0)], t[min(k + 1, n - 1)]
-    if hi > lo:
-        res = scipy.optimize.minimize_scalar(
-            lambda s: -abs(float(ctrl.control(np.array([s]))[0])),
-            bounds=(lo, hi),
-            method="bounded",
-            options={"xatol": 1e-12 * max(1.0, abs(hi))},
-        )
-        best = max(best, -float(res.fun))
-    return best
+    return peak_abs(ctrl.control, np.linspace(ctrl.t0, ctrl.t1, n))
 
 
 def _check_model(model: object) -> None:

@@ -407,10 +407,8 @@ class HubBeam:
 
 def _gauss_panels(length: float, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
     """Composite Gauss-Legendre rule on ``[0, length]`` resolving modes up to ``n_modes``."""
+    from .numerics import gauss_legendre
+
     panels = max(8, 2 * n_modes)
-    g, w = np.polynomial.legendre.leggauss(16)
-    edges = np.linspace(0.0, length, panels + 1)
-    h = np.diff(edges)
-    nodes = (edges[:-1, None] + 0.5 * h[:, None] * (g + 1.0)).ravel()
-    weights = (0.5 * h[:, None] * w).ravel()
-    return nodes, weights
+    nodes, weights = gauss_legendre(np.linspace(0.0, length, panels + 1), 16)
+    return nodes.ravel(), weights.ravel()

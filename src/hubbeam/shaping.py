@@ -30,7 +30,6 @@ Two base profiles are offered, both reaching exactly the requested angle at rest
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from collections.abc import Iterable
@@ -40,6 +39,7 @@ import numpy as np
 
 from . import _validate as val
 from .model import HubBeam
+from .numerics import gauss_legendre, panel_edges, peak_abs
 from .plan import SimulatedState
 
 __all__ = [
@@ -454,21 +454,13 @@ def shaped_rest_to_rest(
 
 def _smooth_stats(ctrl: ShapedControl) -> tuple[float, float]:
     """``int v^2`` (Gauss-Legendre between breakpoints, exact for these trig pieces) and peak."""
-    edges = np.unique(np.concatenate(([ctrl.t0], ctrl.breakpoints, [ctrl.t1])))
-    # each piece is a trigonometric polynomial of period D/2 at most; split long pieces
-    D = ctrl.duration
-    pieces = []
-    for a, b in itertools.pairwise(edges):
-        m = max(1, math.ceil((b - a) / (D / 16)))
-        pieces.append(np.linspace(a, b, m + 1))
-    grid = np.unique(np.concatenate(pieces))
-    g, w = np.polynomial.legendre.leggauss(12)
-    lo, hi = grid[:-1], grid[1:]
-    h = 0.5 * (hi - lo)
-    nodes = (0.5 * (lo + hi))[:, None] + h[:, None] * g
+    # each piece between break points is a trigonometric polynomial of period D/2 at most:
+    # panels of D/16 with 12 points integrate v^2 to rounding
+    edges = panel_edges(ctrl.t0, ctrl.t1, ctrl.duration / 16, ctrl.breakpoints)
+    nodes, weights = gauss_legendre(edges, 12)
     v = ctrl.control(nodes)
-    energy = float(np.sum(h[:, None] * w * v**2))
-    peak = float(np.max(np.abs(v)))
-    dense = np.linspace(ctrl.t0, ctrl.t1, 20001)
-    peak = max(peak, float(np.max(np.abs(ctrl.control(dense)))))
+    energy = float(np.sum(weights * v**2))
+    peak = max(
+        float(np.max(np.abs(v))), peak_abs(ctrl.control, np.linspace(ctrl.t0, ctrl.t1, 20001))
+    )
     return energy, peak

@@ -20,11 +20,12 @@ from .errors import PrecisionError
 from .family import check_family, prepare
 from .flat import ModalSeries
 from .model import HubBeam
+from .numerics import free_motion, gauss_legendre, peak_abs
 from .plan import physical, zero_outside
 from .policy import MAX_BITS as POLICY_MAX_BITS
 from .policy import bit_schedule, parse_precision
 from .precision import ArbBackend, Float64Backend, InsufficientPrecision, make_backend
-from .trajectory import Problem, default_family, free_motion
+from .trajectory import Problem, default_family
 
 __all__ = ["Maneuver", "Verification", "rest_to_rest", "steer"]
 
@@ -231,21 +232,8 @@ class Maneuver:
 
 
 def _refined_peak(f, grid: np.ndarray) -> float:
-    """``max f`` on the span of ``grid``: dense samples, then two local zooms at the top ones."""
-    vals = f(grid)
-    best = float(np.max(vals))
-    inner = np.flatnonzero((vals[1:-1] >= vals[:-2]) & (vals[1:-1] >= vals[2:])) + 1
-    candidates = np.concatenate([[0, grid.size - 1], inner])
-    top = candidates[np.argsort(vals[candidates])[-16:]]
-    for i in top:
-        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-        for _ in range(3):
-            fine = np.linspace(lo, hi, 65)
-            fv = f(fine)
-            k = int(np.argmax(fv))
-            best = max(best, float(fv[k]))
-            lo, hi = fine[max(k - 1, 0)], fine[min(k + 1, 64)]
-    return best
+    """``max f`` on the span of ``grid`` (:func:`hubbeam.numerics.peak_abs`; ``f >= 0``)."""
+    return peak_abs(f, grid)
 
 
 def _free_flat(problem: Problem, t: np.ndarray, k: int) -> np.ndarray:
@@ -267,12 +255,8 @@ def _fine_rule(model: HubBeam, t0: float, t1: float, degree: int):
     span = t1 - t0
     cycles = float(np.max(model.omega)) * span / (2 * np.pi)
     panels = int(min(max(4, degree // 8, 2 * cycles), 200_000))
-    g, w = np.polynomial.legendre.leggauss(16)
-    edges = np.linspace(t0, t1, panels + 1)
-    h = np.diff(edges)
-    nodes = (edges[:-1, None] + 0.5 * h[:, None] * (g + 1.0)).ravel()
-    weights = (0.5 * h[:, None] * w).ravel()
-    return nodes, weights
+    nodes, weights = gauss_legendre(np.linspace(t0, t1, panels + 1), 16)
+    return nodes.ravel(), weights.ravel()
 
 
 def _in_backend(precision, family, problem: Problem, method: str):

@@ -25,6 +25,7 @@ import numpy as np
 from . import flat
 from .family import check_transition
 from .flat import ModalSeries
+from .numerics import flat_ratios, free_motion
 from .precision import InsufficientPrecision
 
 __all__ = [
@@ -61,22 +62,6 @@ class Problem:
     @property
     def is_rest_to_rest(self) -> bool:
         return bool(np.all(self.x0[1:] == 0.0) and np.all(self.x1[1:] == 0.0))
-
-
-def free_motion(omega: np.ndarray, x0: np.ndarray, t0: float, t: np.ndarray) -> np.ndarray:
-    """``exp(A (t - t0)) x0``: the hub coasts, each mode rotates in its ``(xi, eta)`` plane."""
-    t = np.asarray(t, dtype=float)
-    dt = t - t0
-    out = np.empty((x0.size, *t.shape))
-    out[0] = x0[0] + x0[1] * dt
-    out[1] = x0[1]
-    phase = np.multiply.outer(omega, dt)
-    c, s = np.cos(phase), np.sin(phase)
-    xi, eta = x0[2::2], x0[3::2]
-    shape = (-1,) + (1,) * dt.ndim
-    out[2::2] = xi.reshape(shape) * c + eta.reshape(shape) * s
-    out[3::2] = eta.reshape(shape) * c - xi.reshape(shape) * s
-    return out
 
 
 def _series(be, problem: Problem, rigid: list, modal: dict[int, list] | None) -> ModalSeries:
@@ -232,17 +217,7 @@ def _endpoint_derivatives(be, problem: Problem, sc, x: np.ndarray) -> list:
 
 def _chat(be, sc) -> list:
     """``chat_j = c_j / c0`` as backend scalars (may under/overflow in float64)."""
-    out = []
-    n = len(sc.omega)
-    for j in range(n):
-        w2 = sc.omega[j] * sc.omega[j]
-        acc = -1 / (sc.omega[j] * sc.b[j])
-        for i in range(n):
-            if i != j:
-                wi2 = sc.omega[i] * sc.omega[i]
-                acc = acc * (wi2 / (wi2 - w2))
-        out.append(acc)
-    return out
+    return flat_ratios(sc.omega, sc.b)
 
 
 @dataclass(frozen=True)
