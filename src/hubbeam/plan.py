@@ -35,7 +35,14 @@ from . import _validate as val
 if TYPE_CHECKING:  # pragma: no cover
     from .model import HubBeam
 
-__all__ = ["Plan", "SimulatedState", "check_plan", "physical", "zero_outside"]
+__all__ = [
+    "PhysicalOutputs",
+    "Plan",
+    "SimulatedState",
+    "check_plan",
+    "physical",
+    "zero_outside",
+]
 
 
 @runtime_checkable
@@ -89,7 +96,27 @@ def zero_outside(
     return out.reshape(tt.shape)
 
 
-class SimulatedState:
+class PhysicalOutputs:
+    """Mixin: torque, tip deflection and root moment of a plan from its ``state``.
+
+    The class using it provides ``model``, ``state`` and ``control``; times may have any
+    shape (:func:`physical`).
+    """
+
+    def torque(self, t: object) -> np.ndarray:
+        """Hub torque [N m] along the plan (needs the hub inertia)."""
+        return physical(self, "torque", t)
+
+    def tip_deflection(self, t: object) -> np.ndarray:
+        """Tip deflection ``w(l, t)`` [m] along the plan (needs mode shapes)."""
+        return physical(self, "tip_deflection", t)
+
+    def root_moment(self, t: object) -> np.ndarray:
+        """Root bending moment ``EI w_xx(0, t)`` [N m] along the plan (needs mode shapes)."""
+        return physical(self, "root_moment", t)
+
+
+class SimulatedState(PhysicalOutputs):
     """Mixin: ``state`` and the physical quantities of a plan that has only a control.
 
     The class using it provides ``model``, ``x0``, ``t0``, ``t1`` and ``control``. The state
@@ -136,18 +163,6 @@ class SimulatedState:
         if np.any(before):
             out[:, before] = free_response(self.model, x0, flat[before], self.t0)
         return out.reshape((n, *tt.shape))
-
-    def torque(self, t: object) -> np.ndarray:
-        """Hub torque [N m] along the plan (needs the hub inertia)."""
-        return physical(self, "torque", t)
-
-    def tip_deflection(self, t: object) -> np.ndarray:
-        """Tip deflection ``w(l, t)`` [m] along the plan (needs mode shapes)."""
-        return physical(self, "tip_deflection", t)
-
-    def root_moment(self, t: object) -> np.ndarray:
-        """Root bending moment ``EI w_xx(0, t)`` [N m] along the plan (needs mode shapes)."""
-        return physical(self, "root_moment", t)
 
 
 def physical(plan: Any, quantity: str, t: object) -> np.ndarray:

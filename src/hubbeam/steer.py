@@ -21,7 +21,7 @@ from .family import check_family, prepare
 from .flat import ModalSeries
 from .model import HubBeam
 from .numerics import free_motion, gauss_legendre, peak_abs
-from .plan import physical, zero_outside
+from .plan import PhysicalOutputs, zero_outside
 from .policy import MAX_BITS as POLICY_MAX_BITS
 from .policy import bit_schedule, parse_precision
 from .precision import ArbBackend, Float64Backend, InsufficientPrecision, make_backend
@@ -75,7 +75,7 @@ class Verification:
 
 
 @dataclass(frozen=True, eq=False)
-class Maneuver:
+class Maneuver(PhysicalOutputs):
     """A verified steering plan, in the spirit of scipy's ``OdeResult``.
 
     It satisfies the result contract of every planner (:class:`hubbeam.plan.Plan`). All
@@ -176,18 +176,6 @@ class Maneuver:
         if free:
             y = y + _free_flat(self._problem, tt, k)
         return y + self.x0[0] if k == 0 else y
-
-    def torque(self, t: object) -> np.ndarray:
-        """Hub torque [N m] realizing the plan (needs the hub inertia); any shape of ``t``."""
-        return physical(self, "torque", t)
-
-    def tip_deflection(self, t: object) -> np.ndarray:
-        """Tip deflection ``w(l, t)`` [m] along the plan (needs mode shapes)."""
-        return physical(self, "tip_deflection", t)
-
-    def root_moment(self, t: object) -> np.ndarray:
-        """Root bending moment ``EI w_xx(0, t)`` [N m] along the plan."""
-        return physical(self, "root_moment", t)
 
     @cached_property
     def _quadrature(self) -> tuple[np.ndarray, np.ndarray]:
