@@ -1,9 +1,18 @@
 """Torque and stress limits: the fastest verified slew that stays within them.
 
 A rest-to-rest plan over a longer time needs less torque and bends the beam less. Given a
-motor's torque limit and the beam's allowed root bending moment (or tip deflection),
-:func:`fastest_slew` finds, by bisection on the duration, the shortest slew whose verified
-plan respects every limit.
+motor's torque limit, a bound on the hub acceleration, and the beam's allowed root bending
+moment (or tip deflection), :func:`fastest_slew` finds the shortest slew whose verified plan
+respects every limit:
+
+- for a fixed family (the paper's polynomial, a smooth blend, ...), by bisection on the
+  duration of the plan's own peaks;
+- for :class:`hubbeam.optimal.Optimal`, by a root finder (``scipy.optimize.brentq``) on the
+  least achievable ``max_k peak_k / limit_k`` over the family, a continuous function of the
+  duration that falls as the slew gets slower, after bracketing its crossing of 1. The plan
+  at the root is then made with the limits imposed (and checked densely on the truth model
+  by the independent simulator, see :mod:`hubbeam.optimal`); if that dense check needs a
+  little more time, the duration is raised in steps of ``duration_tol``.
 """
 
 from __future__ import annotations
@@ -17,14 +26,18 @@ __all__ = ["fastest_slew", "peaks"]
 
 
 _PEAKS = {
+    "acceleration": ("max_acceleration", "peak_control"),
     "torque": ("max_torque", "peak_torque"),
     "root_moment": ("max_root_moment", "peak_root_moment"),
     "tip_deflection": ("max_tip_deflection", "peak_tip_deflection"),
 }
 
 
-def peaks(maneuver: Maneuver, which=tuple(_PEAKS)) -> dict[str, float]:
-    """The limited quantities of a plan: peak torque, root moment and tip deflection."""
+def peaks(
+    maneuver: Maneuver, which=("torque", "root_moment", "tip_deflection")
+) -> dict[str, float]:
+    """The limited quantities of a plan: peak torque, root moment and tip deflection (and,
+    when asked for, ``"acceleration"``: the peak ``|v|``)."""
     return {k: getattr(maneuver, _PEAKS[k][1]) for k in which}
 
 
@@ -35,6 +48,7 @@ def fastest_slew(
     max_torque: float | None = None,
     max_root_moment: float | None = None,
     max_tip_deflection: float | None = None,
+    max_acceleration: float | None = None,
     duration_tol: float = 1e-3,
     max_duration: float = 1e4,
     **kwargs,
@@ -48,14 +62,17 @@ def fastest_slew(
     angle : float
         Slew angle [rad], nonzero.
     max_torque, max_root_moment, max_tip_deflection : float, optional
-        Limits on ``max |tau|`` [N m], ``max |EI w_xx(0)|`` [N m] and ``max |w(l)|`` [m]; at
-        least one.
+        Limits on ``max |tau|`` [N m], ``max |EI w_xx(0)|`` [N m] and ``max |w(l)|`` [m].
+    max_acceleration : float, optional
+        Limit on the hub acceleration ``max |v|`` [rad/s^2]. At least one limit is needed.
     duration_tol : float, optional
         Relative accuracy of the duration found, in (0, 1). Default 1e-3.
     max_duration : float, optional
         The longest slew considered [s].
     **kwargs
         Passed to :func:`hubbeam.rest_to_rest` (``trajectory``, ``rtol``, ``precision``).
+        With ``trajectory=hubbeam.optimal.Optimal(...)`` the limits are imposed inside the
+        family (they replace the family's own limits of the same name), on the truth model.
 
     Returns
     -------
@@ -77,6 +94,7 @@ def fastest_slew(
             raise ValueError(f"fastest_slew chooses the duration itself; do not pass {key!r}")
     limits = {}
     given = {
+        "acceleration": max_acceleration,
         "torque": max_torque,
         "root_moment": max_root_moment,
         "tip_deflection": max_tip_deflection,
@@ -85,11 +103,18 @@ def fastest_slew(
         if value is not None:
             limits[key] = val.positive_float(_PEAKS[key][0], value)
     if not limits:
-        raise ValueError("give at least one of max_torque, max_root_moment, max_tip_deflection")
+        raise ValueError(
+            "give at least one of max_torque, max_root_moment, max_tip_deflection, "
+            "max_acceleration"
+        )
     tol = val.positive_float("duration_tol", duration_tol)
     if not tol < 1.0:
         raise ValueError(f"duration_tol must lie in (0, 1), got {duration_tol!r}")
     t_max = val.positive_float("max_duration", max_duration)
+    from .optimal import Optimal
+
+    if isinstance(kwargs.get("trajectory"), Optimal):
+        return _fastest_optimal(model, a, limits, tol, t_max, kwargs)
 
     def feasible(duration: float) -> Maneuver | None:
         """The verified plan if it meets the limits, else None (also if it cannot be verified)."""
@@ -128,3 +153,61 @@ def fastest_slew(
         else:
             lo = mid
     return best
+
+
+def _fastest_optimal(
+    model: HubBeam, angle: float, limits: dict, tol: float, t_max: float, kwargs: dict
+) -> Maneuver:
+    """:func:`fastest_slew` for the optimal family: brentq on the least scaled peak."""
+    import numpy as np
+    import scipy.optimize
+
+    from .optimal import InfeasibleError, least_scaled_peak
+    from .trajectory import Problem
+
+    family = kwargs.pop("trajectory").replace(**{_PEAKS[k][0]: v for k, v in limits.items()})
+    names = ", ".join(f"{_PEAKS[k][0]}={v:g}" for k, v in limits.items())
+
+    def excess(duration: float) -> float:
+        """``least max_k peak_k / limit_k - 1`` (10 where the residual bound fails)."""
+        x0 = np.zeros(model.n_states)
+        x1 = np.zeros(model.n_states)
+        x1[0] = angle
+        value = least_scaled_peak(
+            family, model, Problem(model.omega, model.b, x0, x1, 0.0, duration)
+        )
+        return min(value, 11.0) - 1.0
+
+    hi = min(1.0, t_max)
+    f_hi = excess(hi)
+    lo = None
+    while f_hi > 0:
+        if hi >= t_max:
+            raise ValueError(f"no slew of up to max_duration={t_max:g} s meets {names}")
+        lo, f_lo = hi, f_hi
+        hi = min(2.0 * hi, t_max)
+        f_hi = excess(hi)
+    if lo is None:
+        lo = hi / 2.0
+        while (f_lo := excess(lo)) <= 0:
+            hi, f_hi = lo, f_lo
+            lo /= 2.0
+            if lo < 1e-9 * t_max:
+                raise ValueError(
+                    "the limits are met by arbitrarily fast slews; check their values"
+                )
+    if f_hi == 0.0:
+        root = hi
+    else:
+        root = scipy.optimize.brentq(excess, lo, hi, xtol=0.25 * tol * lo, rtol=0.25 * tol)
+    duration = root
+    last = None
+    for _ in range(40):
+        try:
+            return rest_to_rest(model, angle, min(duration, t_max), trajectory=family, **kwargs)
+        except (InfeasibleError, PrecisionError) as exc:
+            last = exc
+            if duration >= t_max:
+                break
+            duration *= 1.0 + tol
+    raise ValueError(f"no slew of up to max_duration={t_max:g} s meets {names}: {last}")

@@ -77,6 +77,7 @@ LIMIT_MARGIN = 1e-7
 #: float64 columns are rounding noise; measured: 1e-11 lets the solver exploit that noise).
 SVD_CUTOFF = 1e-9
 
+_SOLVER_OPTIONS: dict = {}
 _SOLVER_OK = ("optimal", "optimal_inaccurate")
 
 
@@ -109,7 +110,8 @@ class Optimal:
     ----------
     objective : {"peak", "energy", "torque", "root_moment", "residual"}
         Minimize ``max |v|``, ``int v^2 dt``, ``max |tau|`` on the truth model,
-        ``max |EI w_xx(0)|`` on the truth model, or the worst residual energy over the band. Default ``"peak"``.
+        ``max |EI w_xx(0)|`` on the truth model, or the worst residual energy over the
+        band. Default ``"peak"``.
     robust : float, optional
         Relative frequency error of the truth model, in (0, 1): every truth frequency scaled
         by ``1 + e``, ``|e| <= robust``, couplings kept. It is imposed through
@@ -580,6 +582,7 @@ class _Maps:
     problem: Problem
     fine_band: np.ndarray
     scales: dict
+    basis: np.ndarray | None = None
 
     def residual_rows(self, band: np.ndarray) -> np.ndarray:
         """``z_k(t1) - z_k^1`` at the band errors: (n_e, M, rows), reference in column 0."""
@@ -717,14 +720,23 @@ def _build_maps(opt: Optimal, model: HubBeam, problem: Problem, grid_factor: int
     dyn = extra[truth.omega[extra] <= w_cut]
     qs = extra[truth.omega[extra] > w_cut]
     w_res = max(w_model, float(np.max(truth.omega[dyn], initial=0.0)))
-    base_grid = opt.grid or max(256, 3 * K)
+    base_grid = opt.grid or max(128, K)
     G = int(max(base_grid * grid_factor, math.ceil(w_res * T / 4.0)))
     G = min(G, 200_000)
-    edges = np.linspace(problem.t0, problem.t1, G + 1)
+    # uniform points (for the oscillating parts) and Chebyshev points (a polynomial of
+    # degree K exceeds its maximum on 2K Chebyshev extrema by at most 1/cos(pi/4))
+    n_c = 2 * K * grid_factor
+    tau = np.concatenate(
+        [np.linspace(0.0, 1.0, G + 1), 0.5 * (1.0 - np.cos(np.pi * np.arange(n_c + 1) / n_c))]
+    )
+    tau = np.unique(np.round(tau, 15))
+    edges = problem.t0 + T * tau
+    edges[-1] = problem.t1
+    G = edges.size - 1
     g8, w8 = np.polynomial.legendre.leggauss(8)
-    h = T / G
-    nodes = (edges[:-1, None] + 0.5 * h * (g8 + 1.0)).ravel()
-    weights = np.tile(0.5 * h * w8, G)
+    h = np.diff(edges)
+    nodes = (edges[:-1, None] + 0.5 * h[:, None] * (g8 + 1.0)).ravel()
+    weights = (0.5 * h[:, None] * w8).ravel()
     v_nodes = None
     if general or (state_needed and dyn.size):
         v_nodes = _eval_polys(rigid_v, modal_v, e, problem, nodes)  # (n_nodes, rows)
@@ -862,12 +874,15 @@ def _basis(maps: _Maps):
     Directions below ``SVD_CUTOFF`` of the largest are dropped: there the float64 columns
     are rounding noise, which a solver would exploit.
     """
+    if maps.basis is not None:
+        return maps.basis
     _, A = maps.v_quad
     X = np.sqrt(maps.quad_w)[:, None] * A
     _, s, vt = np.linalg.svd(X, full_matrices=False)
     keep = s > SVD_CUTOFF * s[0]
     scale = maps.scales["acceleration"] * math.sqrt(maps.grid_t[-1] - maps.grid_t[0])
-    return vt[keep].T / s[keep] * scale
+    maps.basis = vt[keep].T / s[keep] * scale
+    return maps.basis
 
 
 def _solve_once(maps, Q, limits, objective, cap, band):
@@ -901,9 +916,10 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
     for name, (q0, A) in maps.outputs.items():
         sc = maps.scales[name]
         exprs[name] = (q0 / sc, (A @ Q) / sc, sc)
-    for name, bound in limits.items():
-        q0, AQ, sc = exprs[name]
-        cons.append(cp.abs(q0 + AQ @ d) <= bound / sc)
+    if objective != "minmax":
+        for name, bound in limits.items():
+            q0, AQ, sc = exprs[name]
+            cons.append(cp.abs(q0 + AQ @ d) <= bound / sc)
     cones = None
     if cap is not None or objective == "residual":
         z = maps.residual_rows(band)  # (n_e, M, rows)
@@ -933,6 +949,13 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
                 cons.append(cp.norm(b + A @ d, 2) <= u)
         goal = u
         unit_goal = unit
+    elif objective == "minmax":  # the largest peak relative to its limit
+        tvar = cp.Variable()
+        for name, bound in limits.items():
+            q0, AQ, sc = exprs[name]
+            cons.append(cp.abs(q0 + AQ @ d) * (sc / bound) <= tvar)
+        goal = tvar
+        unit_goal = 1.0
     else:
         name = "acceleration" if objective == "peak" else objective
         q0, AQ, sc = exprs[name]
@@ -946,7 +969,7 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            prob.solve(solver=cp.CLARABEL)
+            prob.solve(solver=cp.CLARABEL, **_SOLVER_OPTIONS)
     except cp.error.SolverError:
         return None
     if prob.status not in _SOLVER_OK or d.value is None:
@@ -1094,11 +1117,27 @@ def _prepare(opt: Optimal, model: HubBeam, problem: Problem) -> OptimalPlan:
     )
 
 
+def least_scaled_peak(opt: Optimal, model: HubBeam, problem: Problem) -> float:
+    """``min max_k peak_k / limit_k`` over the family (on the optimizer's grid), with the
+    residual bound and the smoothness imposed; ``inf`` if the residual bound cannot be met.
+
+    Below 1 a plan within the limits exists (up to the dense check); the fastest slew is
+    where it crosses 1 (:func:`hubbeam.limits.fastest_slew`).
+    """
+    limits = _limits(opt)
+    if not limits:
+        raise ValueError("least_scaled_peak needs at least one limit")
+    truth = truth_model(model, opt.truth_modes)
+    maps = _build_maps(opt, model, problem)
+    sol = _solve(opt, maps, limits, "minmax", _residual_cap(opt, truth))
+    return math.inf if sol is None else float(sol.value)
+
+
 def dense_peaks(plan, model: HubBeam, problem: Problem, truth: HubBeam, which) -> dict:
     """Peaks of the limited quantities, by the independent simulator on the truth model.
 
     ``v`` from the verified plan; the truth state from :func:`hubbeam.simulate.simulate` at
-    dense output times (at least 20001, 8 per period of the fastest truth mode up to 200001),
+    dense output times (at least 20001, 8 per period of the fastest truth mode up to 100001),
     then local refinement of ``|v|`` at its largest samples.
     """
     from .simulate import simulate
@@ -1110,7 +1149,7 @@ def dense_peaks(plan, model: HubBeam, problem: Problem, truth: HubBeam, which) -
     rest = [w for w in which if w != "acceleration"]
     if rest:
         cycles = float(np.max(truth.omega)) * problem.T / (2 * np.pi)
-        n = int(min(max(20001, 8 * cycles), 200001))
+        n = int(min(max(20001, 8 * cycles), 100001))
         times = np.linspace(problem.t0, problem.t1, n)
         x0 = embed(problem.x0, truth.n_states)
         sim = simulate(truth, view.control, x0, (problem.t0, problem.t1), times=times)
