@@ -702,7 +702,7 @@ def _build_maps(opt: Optimal, model: HubBeam, problem: Problem, grid_factor: int
     need = _need(opt)
     state_needed = bool(need & {"torque", "root_moment", "tip_deflection"})
     rigid_v, modal_v, rigid_x, modal_x, _, n_s, n_p = _column_polys(
-        problem, K, m, general, state_needed
+        problem, K, m, False, state_needed
     )
     e = _mode_weights(problem)
     truth = truth_model(model, opt.truth_modes)
