@@ -97,3 +97,56 @@ def test_loose_limits_stop_at_the_fastest_verifiable_plan():
 def test_duration_cannot_be_passed_through():
     with pytest.raises(ValueError, match="duration"):
         fastest_slew(MODEL, 1.0, max_torque=1.0, duration=2.0)
+
+
+# -- the hub acceleration limit and the optimal family ---------------------------------------------
+
+
+def test_max_acceleration_for_the_paper_family():
+    m = fastest_slew(MODEL, np.pi / 2, max_acceleration=3.0, duration_tol=1e-3)
+    assert dense_peak(m, m.control) <= 3.0 * (1 + 1e-9)
+    faster = rest_to_rest(MODEL, np.pi / 2, 0.99 * m.duration)
+    assert dense_peak(faster, faster.control) > 3.0
+    assert peaks(m, ("acceleration",))["acceleration"] <= 3.0 * (1 + 1e-9)
+
+
+def test_wie_bernstein_benchmark_within_one_percent():
+    """Two unit masses, unit spring, |u| <= 1, distance 1: T* = 4.2179 s (bang-bang optimum).
+
+    In (2.1) terms v = u/2 (mean position), one mode omega = sqrt(2) with b = 2.
+    """
+    from hubbeam import simulate
+    from hubbeam.optimal import Optimal
+
+    model = HubBeam.from_modal([np.sqrt(2.0)], [2.0])
+    m = fastest_slew(
+        model,
+        1.0,
+        max_acceleration=0.5,
+        trajectory=Optimal(smooth=0, degree=40),
+        duration_tol=1e-3,
+    )
+    t_star = 4.2179
+    assert t_star * (1 - 1e-3) <= m.duration <= 1.01 * t_star  # never below the optimum
+    assert dense_peak(m, m.control) <= 0.5
+    sim = simulate(model, m.control, np.zeros(4), (m.t0, m.t1))
+    assert np.linalg.norm(sim.x_final - np.array([1.0, 0.0, 0.0, 0.0])) <= 1e-9
+
+
+def test_optimal_family_is_faster_within_the_same_torque():
+    from hubbeam import simulate
+    from hubbeam.optimal import Optimal
+
+    model = HubBeam(lab_arm(), 2)
+    truth = HubBeam(lab_arm(), 6)
+    fam = Optimal(objective="torque", truth_modes=6, degree=40)
+    m = fastest_slew(model, np.pi / 2, max_torque=1.0, trajectory=fam, duration_tol=2e-3)
+    paper = fastest_slew(model, np.pi / 2, max_torque=1.0, duration_tol=2e-3)
+    assert m.duration < 0.8 * paper.duration
+    # the limit holds on the simulated truth model, densely
+    t = np.linspace(m.t0, m.t1, 40001)
+    sim = simulate(truth, m.control, np.zeros(truth.n_states), (m.t0, m.t1), times=t)
+    assert np.max(np.abs(truth.torque(m.control(t), sim.x))) <= 1.0
+    # and a rigid body of the arm's inertia needs at least 2 sqrt(J angle / tau) (bang-bang)
+    rigid = 2 * np.sqrt(lab_arm().total_inertia * (np.pi / 2) / 1.0)
+    assert m.duration >= rigid
