@@ -99,7 +99,7 @@ def test_duration_cannot_be_passed_through():
         fastest_slew(MODEL, 1.0, max_torque=1.0, duration=2.0)
 
 
-# -- the hub acceleration limit and the optimal family ---------------------------------------------
+# -- the hub acceleration limit and the optimal family ----------------------------------------
 
 
 def test_max_acceleration_for_the_paper_family():

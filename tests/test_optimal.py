@@ -237,7 +237,7 @@ def test_limits_need_model_data():
         rest_to_rest(model, 1.0, 2.0, trajectory=Optimal(objective="root_moment", degree=40))
 
 
-# -- robustness ------------------------------------------------------------------------------------
+# -- robustness -------------------------------------------------------------------------------
 
 
 def test_robust_band_cuts_the_worst_residual():
