@@ -308,11 +308,14 @@ def test_random_systems_random_data(case):
     x1 = rng.normal(size=model.n_states)
     try:
         m = steer(model, x0, x1, t0, t0 + T)
-    except PrecisionError:
+    except PrecisionError as exc:
         # Refusing is right only when the problem itself is extreme: even the
-        # minimum-energy control is enormous for this O(1) data.
+        # minimum-energy control is enormous for this O(1) data, or the returned control's
+        # own float64 evaluation noise could move x(t1) by more than rtol (a plan whose
+        # verified error would not bound what another accurate simulation finds).
         g = minimum_energy(model, x0, x1, t0, t0 + T)
-        assert g.peak_control > 1e5 * max(np.linalg.norm(x0), np.linalg.norm(x1))
+        extreme = g.peak_control > 1e5 * max(np.linalg.norm(x0), np.linalg.norm(x1))
+        assert extreme or "evaluation noise" in str(exc), str(exc)
         return
     assert m.verification.terminal_error <= 1e-9
     if model.n_modes <= 3:
@@ -506,3 +509,32 @@ def test_precision_by_its_reported_name():
     a = rest_to_rest(model, 1.0, 1.0, precision=256)
     b = rest_to_rest(model, 1.0, 1.0, precision=a.precision)
     assert a.precision == b.precision == "arb256"
+
+
+def test_reported_error_bounds_any_accurate_simulation():
+    # Short, strongly cancelling plans between random vibrating states (the kind the
+    # fuzzing found reported below what other simulations measured): every returned
+    # plan's terminal_error must bound a simulation of its control on 60x more nodes of
+    # another rule; a refusal (PrecisionError) is an honest outcome.
+    from hubbeam.simulate import simulate
+
+    rng = np.random.default_rng(5185)
+    accepted = 0
+    for k in range(24):
+        w = np.sort(rng.uniform(0.3, 9.0, 2))
+        b = -rng.uniform(0.03, 0.8, 2)
+        model = HubBeam.from_modal(w, b)
+        T = rng.uniform(0.08, 0.5)
+        x0, x1 = rng.normal(size=6), rng.normal(size=6)
+        tr = SmoothTransition(rng.uniform(1.2, 3.0)) if k % 2 else MinimalTransition()
+        fam = FreeMotionBlend(tr)
+        try:
+            m = steer(model, x0, x1, 0.0, T, rtol=1e-9, trajectory=fam)
+        except PrecisionError:
+            continue
+        accepted += 1
+        shift = np.r_[m.x0[0], np.zeros(5)]
+        ref = simulate(model, m.control, m.x0 - shift, (0.0, T), panels=20000, nodes_per_panel=24)
+        measured = np.linalg.norm(ref.x_final - (m.x1 - shift)) / m.verification.scale
+        assert measured <= m.verification.terminal_error <= 1e-9, k
+    assert accepted >= 8  # the check is not vacuous

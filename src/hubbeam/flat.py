@@ -295,3 +295,33 @@ class ModalSeries:
                 val = val - np.einsum("mn,mnk->mk", np.sin(phase), g_im)
             out[:, a : a + chunk] = val.T
         return out.reshape((k, *t.shape))
+
+    def rounding_noise(self, samples: int = 1001, column: int = 0) -> float:
+        """RMS of the float64 evaluation error of output ``column`` on ``[t0, t1]``.
+
+        The series is evaluated again in ``numpy.longdouble`` (64-bit mantissa on x86) at
+        ``samples`` uniform times, from the same float64 coefficients; the RMS of the
+        difference is the noise that :meth:`__call__` adds to the function it represents
+        (cancellation between large rigid and oscillating parts). Where ``longdouble`` is
+        no more precise than float64, a worst-case bound from the coefficient sizes is
+        returned instead.
+        """
+        t = np.linspace(self.t0, self.t1, samples)
+        v64 = self(t)[column]
+        ld = np.longdouble
+        coef = np.abs(self.rigid[:, column]).sum()
+        if self.modal is not None and self.modal.shape[1]:
+            coef += np.abs(self.modal[:, :, column]).sum()
+        if np.finfo(ld).eps >= np.finfo(float).eps:  # pragma: no cover - no extended type
+            return float(4 * np.finfo(float).eps * coef * (1 + self.rigid.shape[0]))
+        tl = t.astype(ld)
+        x = ld(2) * (tl - ld(self.t0)) / (ld(self.t1) - ld(self.t0)) - ld(1)
+        vand = np.polynomial.chebyshev.chebvander(np.clip(x, -1, 1), self.rigid.shape[0] - 1)
+        val = vand @ self.rigid[:, column].astype(ld)
+        if self.modal is not None and self.modal.shape[1]:
+            g_re = vand @ self.modal[:, :, column].real.astype(ld)
+            g_im = vand @ self.modal[:, :, column].imag.astype(ld)
+            phase = np.outer(tl - ld(self.t0), self.omega.astype(ld))
+            val = val + np.sum(np.cos(phase) * g_re, axis=1) - np.sum(np.sin(phase) * g_im, axis=1)
+        diff = (v64 - val).astype(float)
+        return float(np.sqrt(np.mean(diff**2)))

@@ -9,6 +9,7 @@ terminal error meets ``rtol``. The result is a :class:`Maneuver`.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -43,14 +44,18 @@ class Verification:
     Attributes
     ----------
     terminal_error : float
-        ``|x(t1) - x1| / scale`` where ``x(t1)`` comes from the independent simulator.
+        An upper bound of ``|x(t1) - x1| / scale`` for an accurate simulation of the
+        returned control: ``(absolute_error + simulator_error) / scale``, the plan accepted
+        only if it is ``<= rtol``.
     absolute_error : float
-        ``|x(t1) - x1|`` (2-norm, normalized state).
+        ``|x(t1) - x1|`` (2-norm, normalized state), the larger of two independent
+        simulations on disjoint node sets.
     scale : float
         ``max(|x0 - theta0 e|, |x1 - theta0 e|)``: the size of the boundary data, with the
         start angle ``theta0`` taken off both (the model does not see the absolute angle).
     simulator_error : float
-        The simulator's own error estimate on ``x(t1)`` (absolute).
+        The simulations' own error estimate on ``x(t1)`` (absolute): the larger of their
+        embedded-rule estimates and of the distance between the two simulated ``x(t1)``.
     precision : str
         ``"float64"`` or ``"arbNNN"`` (NNN bits of ball arithmetic).
     rtol : float
@@ -277,6 +282,31 @@ def _simulate_verified(model, control, x0, t0, t1, tolerance: float):
     return sim
 
 
+def _noise_effect(model: HubBeam, series: ModalSeries, T: float) -> float:
+    """What the float64 evaluation noise of the control can do to ``x(t1)`` (absolute).
+
+    The noise (RMS, :meth:`ModalSeries.rounding_noise`) enters (2.1) through ``b``; over
+    ``T`` it moves the rates by at most ``T |noise|`` and the angle by ``T^2 |noise|``. A
+    quadrature on other nodes sees other samples of it: twice the RMS effect is the margin.
+    """
+    gain = max(1.0, T) * math.sqrt(1.0 + float(np.sum(np.asarray(model.b) ** 2)))
+    return 2.0 * T * gain * series.rounding_noise()
+
+
+def _simulate_other_nodes(model, control, x0, t0, t1, panels: int):
+    """The same simulation on nodes that share none with the first (``panels`` there)."""
+    from .simulate import MAX_PANELS, simulate
+
+    return simulate(
+        model,
+        control,
+        x0,
+        (t0, t1),
+        panels=min(panels + panels // 2 + 1, MAX_PANELS),
+        nodes_per_panel=20,
+    )
+
+
 def _check_rtol(rtol: object) -> float:
     r = val.real_float("rtol", rtol)
     if not 0.0 < r < 1.0:
@@ -386,14 +416,25 @@ def steer(
             attempts.append((label, float("inf")))
             continue
         sim = _simulate_verified(model, _first(series), pa, ta, tb, 0.1 * rtol * scale)
-        err = _norm(sim.x_final - pb)
-        rel = err / scale if np.isfinite(err) else float("inf")
-        sim_err = float(sim.error_estimate)
-        if not sim_err <= rtol * scale:  # the check itself would not mean anything
-            rel = max(rel, sim_err / scale) if np.isfinite(sim_err) else float("inf")
+        err, sim_err = _norm(sim.x_final - pb), float(sim.error_estimate)
+        bound = err + sim_err  # the simulator's own error counts against the plan
+        noise = 0.0
+        if bound <= rtol * scale:
+            # Confirm on a second, unrelated node set (other panel width and rule): the
+            # float64 evaluation of a strongly cancelling control has a noise floor that
+            # one set of nodes may see less of than another. The reported error bounds what
+            # either finds, plus how far apart they are.
+            other = _simulate_other_nodes(model, _first(series), pa, ta, tb, sim.panels)
+            spread = _norm(other.x_final - sim.x_final)
+            err = max(err, _norm(other.x_final - pb))
+            sim_err = max(sim_err, float(other.error_estimate), spread)
+            noise = _noise_effect(model, series, tb - ta)
+            sim_err += noise
+            bound = err + sim_err
+        rel = bound / scale if np.isfinite(bound) else float("inf")
         attempts.append((label, rel))
         if best is None or rel < best[0]:
-            best = (rel, err, prec, label, series, sim_err)
+            best = (rel, err, prec, label, series, sim_err, noise)
         if rel <= rtol:
             break
         previous = [e for p, e in attempts[:-1] if p != "float64" and np.isfinite(e)]
@@ -406,11 +447,17 @@ def steer(
             None,
             rtol,
         )
-    rel, err, prec, label, series, sim_err = best
+    rel, err, prec, label, series, sim_err, noise = best
     if not rel <= rtol:
         hint = ""
+        if noise > 0.25 * rtol * scale:
+            hint += (
+                f" The float64 evaluation noise of the control alone can move x(t1) by "
+                f"{noise / scale:.1e} (relative): the control cancels between large parts, "
+                "which more bits in the plan cannot fix."
+            )
         if abs(ta) > 1e6 * (tb - ta):
-            hint = (
+            hint += (
                 f" The start time t0={ta:g} is large against the duration: float64 resolves "
                 "absolute times only to about 1e-16 |t0|; measure time from a nearer origin."
             )
