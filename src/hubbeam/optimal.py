@@ -583,20 +583,32 @@ class _Maps:
     fine_band: np.ndarray
     scales: dict
     basis: np.ndarray | None = None
+    model: HubBeam | None = None
+    #: ``band -> (n_e, M)``: the measured minus the predicted residual of a reference member
+    correction: object = None
 
     def residual_rows(self, band: np.ndarray) -> np.ndarray:
         """``z_k(t1) - z_k^1`` at the band errors: (n_e, M, rows), reference in column 0."""
         rigid_v, modal_v, e = self.polys
-        return _residual_maps(self.problem, self.truth, rigid_v, modal_v, e, band)
+        z = _residual_maps(self.problem, self.truth, rigid_v, modal_v, e, band)
+        if self.correction is not None:
+            z[:, :, 0] += self.correction(band)
+        return z
+
+    def solution_z(self, c: np.ndarray, band: np.ndarray) -> np.ndarray:
+        """``z(t1) - z^1`` of the member ``c`` by the optimizer's formulas, (n_e, M)."""
+        rigid_v, modal_v, e = self.polys
+        r = rigid_v[:1] + c @ rigid_v[1:]
+        g = {j: gj[:1] + c @ gj[1:] for j, gj in modal_v.items()}
+        return _residual_maps(self.problem, self.truth, r, g, e, band)[:, :, 0]
 
     def solution_residual(self, c: np.ndarray, band: np.ndarray) -> np.ndarray:
         """Residual energy [J] of the member ``c`` at the band errors (the optimizer's
         formulas, used to choose where to impose the band; the plan's report uses the
         simulator)."""
-        rigid_v, modal_v, e = self.polys
-        r = rigid_v[:1] + c @ rigid_v[1:]
-        g = {j: gj[:1] + c @ gj[1:] for j, gj in modal_v.items()}
-        z = _residual_maps(self.problem, self.truth, r, g, e, band)[:, :, 0]
+        z = self.solution_z(c, band)
+        if self.correction is not None:
+            z = z + self.correction(band)
         return 0.5 * self.truth.rho * np.sum(np.abs(z) ** 2, axis=1)
 
 
@@ -677,13 +689,13 @@ def _need(opt: Optimal) -> set:
 def _fine_band(opt: Optimal, truth: HubBeam, T: float, K: int) -> np.ndarray:
     """Frequency errors on which the optimizer checks its own band: the phase
     ``omega (1 + e) T`` of every truth mode whose residual can matter moves by at most
-    0.25 rad between neighbours (at least 101 and at most 2001 points)."""
+    0.5 rad between neighbours (at least 101 and at most 2001 points)."""
     if not opt.robust:
         return np.zeros(1)
     r = opt.robust
     w = truth.omega * (1 + r)
     rel = w[w * T <= 10 * K + 60]
-    need = math.ceil(2 * r * float(np.max(rel, initial=0.0)) * T / 0.25) + 1
+    need = math.ceil(2 * r * float(np.max(rel, initial=0.0)) * T / 0.5) + 1
     return np.linspace(-r, r, min(max(101, need, opt.band_points), 2001))
 
 
@@ -827,6 +839,7 @@ def _build_maps(opt: Optimal, model: HubBeam, problem: Problem, grid_factor: int
         problem=problem,
         fine_band=_fine_band(opt, truth, T, K),
         scales=scales,
+        model=model,
     )
 
 
@@ -977,17 +990,9 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
     return Q @ d.value, float(prob.value) * unit_goal
 
 
-def _solve(opt, maps, limits, objective, cap, band=None) -> _Solution | None:
-    """Solve, imposing the band on a growing set of errors (an exchange method).
-
-    The band starts as ``band`` (default: ``band_points`` uniform errors). After each solve
-    the member's residual is evaluated on the fine band (:func:`_fine_band`); errors where it
-    exceeds the bound (or, for the residual objective, the optimum) by more than 2% are
-    added at the local maxima, and the program is solved again (at most 8 rounds).
-    """
-    Q = _basis(maps)
+def _exchange(opt, maps, Q, limits, objective, cap, pts):
+    """Solve, adding band errors where the fine band exceeds the bound (at most 8 rounds)."""
     rho = maps.truth.rho
-    pts = _initial_band(opt) if band is None else np.asarray(band, dtype=float)
     uses_band = cap is not None or objective == "residual"
     for _ in range(8):
         out = _solve_once(maps, Q, limits, objective, cap, pts)
@@ -1008,8 +1013,81 @@ def _solve(opt, maps, limits, objective, cap, band=None) -> _Solution | None:
             & (energy >= np.concatenate([energy[1:], [-np.inf]]))
         )
         inner = inner[np.argsort(energy[inner])[::-1][:8]]
-        add = fine[inner]
-        pts = np.unique(np.concatenate([pts, add]))
+        pts = np.unique(np.concatenate([pts, fine[inner]]))
+    return c, value, pts
+
+
+def _measured_correction(opt, maps, c, pts):
+    """``band -> z_measured - z_predicted`` for the member ``c`` (low truth modes).
+
+    The member is evaluated exactly (the concrete family, verified by :func:`hubbeam.steer`)
+    and each truth mode that the residual can reach (``omega (1 + r) T <= 6 K + 30``) is
+    integrated by Gauss-Legendre quadrature of that control. The float64 columns of the
+    optimizer carry relative errors of about 1e-8 per unit of the free points, which
+    matter for residual bounds of 1e-10 J; this offset removes them near ``c``.
+    """
+    problem, truth = maps.problem, maps.truth
+    sol = _Solution(c=c, value=float("nan"), band=pts)
+    plan = _plan_from(opt, maps, sol, maps.model, problem)
+    view = _PlanView.build(plan, maps.model, problem)
+    K = plan.flat_degree
+    T = problem.T
+    r = float(opt.robust or 0.0)
+    low = np.flatnonzero(truth.omega * (1 + r) * T <= 6 * K + 30)
+    a_max = float(np.max(truth.omega[low], initial=0.0)) * (1 + r) * T
+    g, w = _gauss(math.ceil(0.5 * K + 0.4 * a_max) + 40)
+    nodes = problem.t0 + 0.5 * T * (g + 1.0)
+    v = view.control(nodes) * (0.5 * T * w)
+    n = problem.n_modes
+    z0 = np.zeros(truth.n_modes, dtype=complex)
+    z1 = np.zeros(truth.n_modes, dtype=complex)
+    z0[:n] = problem.x0[2::2] + 1j * problem.x0[3::2]
+    z1[:n] = problem.x1[2::2] + 1j * problem.x1[3::2]
+    c_ref = np.array(c)
+
+    def correction(band):
+        band = np.asarray(band, dtype=float)
+        wk = np.outer(1.0 + band, truth.omega[low])  # (n_e, L)
+        ph = np.exp(-1j * wk[:, :, None] * (problem.t1 - nodes)[None, None, :])
+        z = 1j * truth.b[low] * (ph @ v) + np.exp(-1j * wk * T) * z0[low] - z1[low]
+        out = np.zeros((band.size, truth.n_modes), dtype=complex)
+        out[:, low] = z - maps.solution_z(c_ref, band)[:, low]
+        return out
+
+    return correction
+
+
+def _solve(opt, maps, limits, objective, cap, band=None) -> _Solution | None:
+    """Solve, imposing the band on a growing set of errors (an exchange method).
+
+    The band starts as ``band`` (default: ``band_points`` uniform errors). After each solve
+    the member's residual is evaluated on the fine band (:func:`_fine_band`); errors where it
+    exceeds the bound (or, for the residual objective, the optimum) by more than 2% are
+    added at the local maxima, and the program is solved again (at most 8 rounds). With a
+    residual bound, the member's residual is then measured on its exact control and the
+    program re-solved with the predictions corrected by the difference (at most 3 rounds,
+    :func:`_measured_correction`).
+    """
+    Q = _basis(maps)
+    rho = maps.truth.rho
+    pts = _initial_band(opt) if band is None else np.asarray(band, dtype=float)
+    out = _exchange(opt, maps, Q, limits, objective, cap, pts)
+    if out is None:
+        return None
+    c, value, pts = out
+    if cap is not None and maps.model is not None:
+        bound = 0.5 * rho * cap**2
+        for _ in range(3):
+            maps.correction = None
+            corr = _measured_correction(opt, maps, c, pts)
+            maps.correction = corr
+            if np.max(maps.solution_residual(c, maps.fine_band)) <= bound * 1.05:
+                break
+            out = _exchange(opt, maps, Q, limits, objective, cap, pts)
+            if out is None:
+                return None
+            c, value, pts = out
+        maps.correction = None
     if objective == "residual":
         value = 0.5 * rho * value**2
     return _Solution(c=c, value=value, band=pts)
