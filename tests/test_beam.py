@@ -331,7 +331,7 @@ def test_parseval(d):
     assert abs(slope - expected) < 0.02, slope
 
 
-# -- frequencies and the reference table of docs/theory.md section 2.4 -------------------------------------------
+# -- frequencies and the reference table (docs/theory.md section 2.4) ------------------------
 
 
 @pytest.mark.parametrize("beam", [*BEAMS, Beam(length=1.0, EI=1.0, rho=1.0)])

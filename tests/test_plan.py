@@ -124,5 +124,5 @@ def test_check_plan_names_what_is_missing():
         def control(self, t):
             return np.zeros_like(t)
 
-    with pytest.raises(TypeError, match="'model'.*'state'"):
+    with pytest.raises(TypeError, match=r"'model'.*'state'"):
         check_plan(Half())

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -40,7 +42,7 @@ def test_bad_precision_names_the_argument(bad):
 
 def test_bit_schedule_doubles_to_the_cap():
     s = bit_schedule(200)
-    assert s[0] == 256 and all(b == 2 * a for a, b in zip(s, s[1:], strict=False))
+    assert s[0] == 256 and all(b == 2 * a for a, b in itertools.pairwise(s))
     assert s[-1] <= MAX_BITS < 2 * s[-1]
     assert bit_schedule(10 * MAX_BITS) == [10 * MAX_BITS]  # one attempt, never none
 

@@ -538,3 +538,20 @@ def test_reported_error_bounds_any_accurate_simulation():
         measured = np.linalg.norm(ref.x_final - (m.x1 - shift)) / m.verification.scale
         assert measured <= m.verification.terminal_error <= 1e-9, k
     assert accepted >= 8  # the check is not vacuous
+
+
+def test_absurd_sizes_are_refused_before_any_work(monkeypatch):
+    import importlib
+
+    steer_mod = importlib.import_module("hubbeam.steer")
+
+    def no_work(*a, **k):  # pragma: no cover - reached only if the refusal comes too late
+        raise AssertionError("planning started")
+
+    monkeypatch.setattr(steer_mod, "_in_backend", no_work)
+    with pytest.raises(ValueError, match=r"predicted to take about .* budget=600"):
+        rest_to_rest(HubBeam(BEAM, 1000), 1.0, 2.0)
+    monkeypatch.undo()
+    with pytest.raises(ValueError, match="budget"):
+        rest_to_rest(HubBeam(BEAM, 2), 1.0, 2.0, budget=-1.0)
+    assert rest_to_rest(HubBeam(BEAM, 2), 1.0, 2.0, budget=None).verification.passed

@@ -272,7 +272,7 @@ def test_families_agree_for_rest_to_rest(n):
 
 
 def test_rest_to_rest_minimal_polynomial_is_incomplete_beta():
-    """docs/theory.md section 5.4: theta(t) for Y = theta0 + (theta1 - theta0) I_tau(2N+2, 2N+2)."""
+    """theta(t) for Y = theta0 + (theta1 - theta0) I_tau(2N+2, 2N+2) (docs/theory.md 5.4)."""
     from scipy.special import betainc
 
     n = 2
@@ -497,7 +497,7 @@ def test_state_arb_matches_float():
     "family", [FreeMotionBlend(), FreeMotionBlend(SmoothTransition(2.0))], ids=family_id
 )
 def test_blend_every_mode_excited_beam(family):
-    """The hard case of docs/theory.md section 7.1 on the l = c = 1, d = 0.5 beam (N = 8, T = 2): every
+    """The hard case of docs/theory.md section 7.1 (l = c = 1, d = 0.5, N = 8, T = 2): every
     mode excited, brought to rest. The planned state hits both ends and satisfies
     ``x(t1) = x0 + int (A x + b v)`` (quadrature resolving the fastest mode)."""
     from hubbeam import Beam
@@ -564,3 +564,14 @@ def test_robust_polynomial_rejects_vibrating_data_and_bad_order():
     with pytest.raises(ValueError, match="order"):
         RobustPolynomial(0)
     assert family_from_name(RobustPolynomial(3).name) == RobustPolynomial(3)
+
+
+def test_size_parameters_are_bounded():
+    # SmoothTransition(1e6) once tried to allocate petabytes
+    from hubbeam.trajectory import RobustPolynomial
+
+    with pytest.raises(ValueError, match="spread must be at most"):
+        SmoothTransition(1e6)
+    with pytest.raises(ValueError, match="order must be at most"):
+        RobustPolynomial(1000)
+    SmoothTransition(64.0)  # the bound itself is accepted

@@ -47,6 +47,7 @@ from .io import (
     write_trajectory,
 )
 from .model import HubBeam
+from .steer import DEFAULT_BUDGET
 from .trajectory import FreeMotionBlend, MinimalPolynomial, RobustPolynomial, SmoothTransition
 
 __all__ = ["add_compare_parser", "build_parser", "main", "run_compare"]
@@ -193,7 +194,11 @@ TRAJECTORIES = {
 
 
 def _plan_options(args: argparse.Namespace) -> dict[str, Any]:
-    return {"trajectory": TRAJECTORIES[args.trajectory](), "rtol": args.rtol}
+    return {
+        "trajectory": TRAJECTORIES[args.trajectory](),
+        "rtol": args.rtol,
+        "budget": args.max_seconds,
+    }
 
 
 # -- the parser ---------------------------------------------------------------------------
@@ -429,6 +434,21 @@ def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
     p.add_argument(
         "--animate", action="store_true", help=f"also write {ANIMATION}, an animation of the beam"
     )
+    p.add_argument(
+        "--max-seconds",
+        type=_positive,
+        default=DEFAULT_BUDGET,
+        metavar="S",
+        help="refuse at once a plan predicted to take longer than S seconds (default "
+        f"{DEFAULT_BUDGET:g}; the time grows like N^2.8, about 32 s at N = 100)",
+    )
+
+
+def _positive(text: str) -> float:
+    x = _finite(text)
+    if not x > 0.0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+    return x
 
 
 # -- commands -----------------------------------------------------------------------------

@@ -28,10 +28,22 @@ from .policy import bit_schedule, parse_precision
 from .precision import ArbBackend, Float64Backend, InsufficientPrecision, make_backend
 from .trajectory import Problem, default_family
 
-__all__ = ["Maneuver", "Verification", "rest_to_rest", "steer"]
+__all__ = [
+    "DEFAULT_BUDGET",
+    "Maneuver",
+    "Verification",
+    "predicted_plan_seconds",
+    "rest_to_rest",
+    "steer",
+]
 
 #: Largest working precision (bits) tried by ``precision="auto"`` (hubbeam.policy).
 MAX_BITS = POLICY_MAX_BITS
+#: Default planning budget [s] of :func:`steer` (``budget=``) and ``hubbeam --max-seconds``.
+DEFAULT_BUDGET = 600.0
+#: Measured planning time of a rest-to-rest plan of 100 modes on a 2-core machine [s], and
+#: the growth exponent of the plan time with N (32 s at N = 100, 219 s at N = 200).
+_COST_AT_100, _COST_EXPONENT = 32.0, 2.8
 #: Above this many modes ``"auto"`` goes straight to multiprecision (measured: the float64
 #: Bernstein route stays below 1e-9 only up to about this size; see benchmarks/).
 FLOAT64_MAX_MODES = 60
@@ -307,6 +319,30 @@ def _simulate_other_nodes(model, control, x0, t0, t1, panels: int):
     )
 
 
+def predicted_plan_seconds(n_modes: int) -> float:
+    """A rough prediction of the time :func:`steer` needs for ``n_modes`` modes [s].
+
+    ``32 s (N / 100)^2.8``, fitted to measurements of rest-to-rest plans on a 2-core machine
+    (N = 100: 32 s, N = 200: 219 s); a vibrating start costs more, a fast machine less. It
+    exists to refuse, before any work, a request that would run for hours.
+    """
+    return _COST_AT_100 * (max(int(n_modes), 1) / 100.0) ** _COST_EXPONENT
+
+
+def _check_budget(budget: object, n_modes: int) -> None:
+    if budget is None:
+        return
+    b = val.positive_float("budget", budget)
+    cost = predicted_plan_seconds(n_modes)
+    if cost > b:
+        raise ValueError(
+            f"planning {n_modes} modes is predicted to take about {cost:.0f} s (the time grows "
+            f"like N^{_COST_EXPONENT:g}: about {_COST_AT_100:g} s at N = 100 on a 2-core "
+            f"machine), more than budget={b:g} s: use fewer modes, or raise the budget "
+            "(budget=None, or hubbeam --max-seconds) to run it anyway"
+        )
+
+
 def _check_rtol(rtol: object) -> float:
     r = val.real_float("rtol", rtol)
     if not 0.0 < r < 1.0:
@@ -337,6 +373,7 @@ def steer(
     rtol: float = 1e-9,
     precision: object = "auto",
     trajectory: object = None,
+    budget: float | None = DEFAULT_BUDGET,
 ) -> Maneuver:
     """Plan and verify the control that steers (2.1) from ``x0`` at ``t0`` to ``x1`` at ``t1``.
 
@@ -362,6 +399,10 @@ def steer(
         A flat-output family (:class:`~hubbeam.trajectory.MinimalPolynomial`,
         :class:`~hubbeam.trajectory.FreeMotionBlend` or your own). Default: the paper's
         minimal polynomial for rest-to-rest data, the free-motion blend otherwise.
+    budget : float or None, optional
+        Refuse at once (``ValueError``) a plan whose predicted time
+        (:func:`predicted_plan_seconds`) exceeds this many seconds; default
+        :data:`DEFAULT_BUDGET` (600 s, reached near N = 290). ``None``: no limit.
 
     Returns
     -------
@@ -390,6 +431,7 @@ def steer(
     if (tb - ta) <= 1e-12 * max(abs(ta), abs(tb)):
         raise ValueError("t1 - t0 is too small to be resolved in float64")
     rtol = _check_rtol(rtol)
+    _check_budget(budget, model.n_modes)
     # (2.1) does not see the absolute angle: plan and verify from theta(t0) = 0, so that
     # neither the arithmetic nor the tolerance depends on how far the hub has turned before.
     pa, pb = xa.copy(), xb.copy()

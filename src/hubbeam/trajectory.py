@@ -40,6 +40,12 @@ __all__ = [
 ]
 
 
+#: Largest ``SmoothTransition.spread`` and ``RobustPolynomial.order`` accepted: far beyond
+#: what improves a plan, small enough that no request can exhaust memory.
+MAX_SPREAD = 64.0
+MAX_ORDER = 16
+
+
 @dataclass(frozen=True)
 class Problem:
     """Two-point boundary data for the model: reach ``x1`` at ``t1`` from ``x0`` at ``t0``."""
@@ -147,6 +153,8 @@ class RobustPolynomial:
     def __post_init__(self) -> None:
         if isinstance(self.order, bool) or not isinstance(self.order, int) or self.order < 1:
             raise ValueError(f"order must be an integer >= 1, got {self.order!r}")
+        if self.order > MAX_ORDER:
+            raise ValueError(f"order must be at most {MAX_ORDER}, got {self.order!r}")
 
     @property
     def name(self) -> str:
@@ -265,6 +273,11 @@ class SmoothTransition:
     def __post_init__(self) -> None:
         if not (np.isfinite(self.spread) and self.spread > 1.0):
             raise ValueError(f"spread must be a finite number > 1, got {self.spread!r}")
+        if self.spread > MAX_SPREAD:
+            raise ValueError(
+                f"spread must be at most {MAX_SPREAD:g} (the degree grows like spread x 4N; "
+                f"spread={self.spread!r} would allocate beyond any useful plan)"
+            )
 
     @property
     def name(self) -> str:
