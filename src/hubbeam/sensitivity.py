@@ -34,6 +34,9 @@ __all__ = ["Sensitivity", "sensitivity"]
 GROUP_RATIO = 1.5
 #: Most modes simulated together.
 GROUP_SIZE = 4096
+#: A plan's own ``breakpoints`` are used as panel edges only up to this many (the ZVD train
+#: for ten modes has 59049 impulses; its smooth profile jumps only in the third derivative).
+MAX_BREAKPOINTS = 2048
 
 
 @dataclass(frozen=True)
@@ -171,6 +174,8 @@ def sensitivity(
     xb = np.zeros(mdl.n_states) if xb is None else mdl.check_state(xb, "x1")
     if breakpoints is None:
         breakpoints = getattr(maneuver, "breakpoints", None)
+        if breakpoints is not None and np.size(breakpoints) > MAX_BREAKPOINTS:
+            breakpoints = None  # e.g. a smooth shaped profile: only its third derivative jumps
     brk = None
     if breakpoints is not None:
         bb = np.asarray(breakpoints, dtype=float).ravel()
