@@ -598,7 +598,11 @@ def _set(block, key, value):
         # item 5: names and sizes that would exhaust memory or time
         (
             _set("maneuver", "trajectory", "free-motion-blend(smooth(spread=1e6))"),
-            "'free-motion-blend(smooth(spread=1e6))': spread 1e+06 exceeds 16",
+            "maneuver.trajectory: spread must be at most 64",  # SmoothTransition's own bound
+        ),
+        (
+            _set("maneuver", "trajectory", "free-motion-blend(smooth(spread=20))"),
+            "'free-motion-blend(smooth(spread=20))': spread 20 exceeds 16",  # the record's
         ),
         (
             _set("maneuver", "trajectory", "robust-polynomial(order=9)"),
@@ -696,7 +700,7 @@ def test_replan_never_falls_back_to_the_default_family(tmp_path, real_records):
     with pytest.raises(ValueError, match="unknown trajectory family 'bogus'"):
         bogus.replan()
     huge = dataclasses.replace(rec, trajectory="free-motion-blend(smooth(spread=1e6))")
-    with pytest.raises(ValueError, match="spread 1e\\+06 exceeds 16"):
+    with pytest.raises(ValueError, match="spread must be at most 64"):
         huge.replan()
 
 

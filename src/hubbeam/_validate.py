@@ -32,7 +32,10 @@ def real_float(name: str, value: object) -> float:
     """Return ``value`` as a finite float, or raise ``ValueError`` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{name} must be a real number, got {value!r}")
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ValueError(f"{name} is beyond float64's range, got {str(value)[:20]}...") from None
     if not math.isfinite(x):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return x

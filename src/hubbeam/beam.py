@@ -195,10 +195,20 @@ class Beam:
         density = v.positive_float("density", density)
         width = v.positive_float("width", width)
         thickness = v.positive_float("thickness", thickness)
+        with np.errstate(over="ignore", under="ignore"):
+            EI = np.float64(E) * width * np.float64(thickness) ** 3 / 12.0
+            rho = np.float64(density) * width * thickness
+        for what, value in (("EI = E width thickness^3 / 12", EI), ("rho", rho)):
+            if not (np.isfinite(value) and 1e-300 < value < 1e300):
+                raise ValueError(
+                    f"{what} = {float(value):g} from E={E:g}, density={density:g}, "
+                    f"width={width:g}, thickness={thickness:g} is out of range: give SI units "
+                    "(Pa, kg/m^3, m; a thickness in millimetres must be divided by 1000)"
+                )
         return cls(
             length=length,
-            EI=E * width * thickness**3 / 12.0,
-            rho=density * width * thickness,
+            EI=float(EI),
+            rho=float(rho),
             offset=offset,
             hub_inertia=hub_inertia,
             name=name,

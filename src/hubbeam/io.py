@@ -1131,10 +1131,25 @@ def _load_json(p: Path) -> Any:
         raise InputFileError(f"{p}: file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputFileError(f"{p}: cannot read: {exc}") from None
+    if len(text) > MAX_JSON_BYTES:
+        raise InputFileError(f"{p}: larger than {MAX_JSON_BYTES} bytes; not a hubbeam file")
     try:
-        return json.loads(text)
+        return json.loads(text, parse_int=_json_int)
     except json.JSONDecodeError as exc:
         raise InputFileError(f"{p}: invalid JSON: {exc}") from None
+    except RecursionError:
+        raise InputFileError(f"{p}: nested too deeply to be a hubbeam file") from None
+    except ValueError as exc:  # from _json_int
+        raise InputFileError(f"{p}: {exc}") from None
+
+
+def _json_int(text: str) -> int:
+    """An integer of a JSON file, refused beyond float64's range (400-digit integers)."""
+    if len(text.lstrip("-")) > 308:
+        raise ValueError(
+            f"the integer {text[:20]}... ({len(text)} digits) exceeds float64's range"
+        )
+    return int(text)
 
 
 # -- state files for `hubbeam steer` ------------------------------------------------------

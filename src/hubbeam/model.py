@@ -32,9 +32,9 @@ def check_modal_data(omega: object, b: object) -> tuple[np.ndarray, np.ndarray]:
     arrays = []
     for name, value in (("omega", omega), ("b", b)):
         try:
-            arr = np.array(value, dtype=float, copy=True, ndmin=1)
-        except (TypeError, ValueError) as exc:
-            raise UncontrollableError(f"{name} must be an array of real numbers: {exc}") from None
+            arr = np.array(val.real_array(name, value), dtype=float, copy=True, ndmin=1)
+        except ValueError as exc:
+            raise UncontrollableError(str(exc)) from None
         arrays.append(arr)
     w, c = arrays
     if w.ndim != 1 or c.ndim != 1:

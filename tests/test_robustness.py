@@ -1,0 +1,187 @@
+"""Never silently wrong, never a traceback: the adversarial cases, each as the failing call.
+
+Every bad input gets a ValueError (or an InputFileError, a ValueError) naming what is wrong;
+the command line exits 2 with one line on stderr.
+"""
+
+from __future__ import annotations
+
+import json
+import string
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hubbeam import Beam, HubBeam, lab_arm, rest_to_rest, steer
+from hubbeam.beamfile import BeamFileError, load_beam
+from hubbeam.errors import PrecisionError
+from hubbeam.io import InputFileError, read_state
+
+MODEL = HubBeam(lab_arm(), 3)
+
+
+def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hubbeam", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin"},
+    )
+
+
+def test_subnormal_data_are_refused():
+    with pytest.raises(ValueError, match=r"too small .* subnormal"):
+        rest_to_rest(MODEL, 1e-315, 2.0)
+
+
+def test_vanishing_duration_is_refused():
+    with pytest.raises(ValueError, match=r"t1 - t0 = 1e-300 s is too short"):
+        rest_to_rest(MODEL, 1.0, 1e-300)
+
+
+def test_forced_bits_are_explained():
+    with pytest.raises(PrecisionError, match=r"precision=64 forces .* needs about \d+ bits"):
+        steer(MODEL, MODEL.state(), MODEL.state(1.0), 0.0, 2.0, precision=64)
+
+
+def test_strings_are_not_numbers():
+    m = rest_to_rest(HubBeam(lab_arm(), 1), 1.0, 2.0)
+    with pytest.raises(ValueError, match="t must be real numbers, got a string"):
+        m.control(t="1")
+    with pytest.raises(ValueError, match="omega must be real numbers"):
+        HubBeam.from_modal(["1", "2"], [-0.1, -0.2])
+
+
+def test_material_overflow_names_the_parameters():
+    with pytest.raises(ValueError, match=r"EI = .* out of range: give SI units"):
+        Beam.from_material(length=1.0, E=1e300, density=2700.0, width=0.05, thickness=1e200)
+    with pytest.raises(ValueError, match="length is beyond float64's range"):
+        Beam(length=10**400, EI=1.0, rho=1.0)
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ('{"angle": ' + "9" * 400 + "}", "400 digits"),
+        ('{"angle": 0, "q": [' + "9" * 400 + "]}", "400 digits"),
+        ("[" * 100000 + "]" * 100000, "nested too deeply"),
+    ],
+    ids=["400-digit angle", "400-digit q", "nested 100000 deep"],
+)
+def test_hostile_state_files(tmp_path, content, message):
+    p = tmp_path / "start.json"
+    p.write_text(content)
+    with pytest.raises(InputFileError, match=message):
+        read_state(p, MODEL)
+
+
+def test_cli_cases_exit_2_with_one_line(tmp_path):
+    big = tmp_path / "big.toml"
+    big.write_text(
+        "length = 1.0\nE = 1e300\ndensity = 2700\nwidth = 0.05\nthickness = 1e200\n"
+        "hub_inertia = 0.1\n"
+    )
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100000 + "]" * 100000)
+    out = ("--out", str(tmp_path / "o"))
+    cases = [
+        ("slew", "--time", "1e-300", *out),
+        ("modes", "--beam", str(big)),
+        ("slew", "--beam", str(big), *out),
+        ("slew", "--modes", "1000", *out),
+        ("steer", "--from", str(deep), "--to", str(deep), *out),
+    ]
+    for args in cases:
+        proc = run(*args, cwd=tmp_path)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert "Traceback" not in proc.stderr, args
+        assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("hubbeam"), args
+    assert not (tmp_path / "o").exists()
+
+
+_TEXT = st.text(alphabet=string.printable, max_size=200)
+
+
+@settings(max_examples=150, deadline=None)
+@given(_TEXT)
+def test_state_file_parser_fuzz(tmp_path_factory, text):
+    p = tmp_path_factory.mktemp("s") / "s.json"
+    p.write_text(text)
+    try:
+        read_state(p, MODEL)
+    except InputFileError:
+        pass  # refused with a message naming the file: the only acceptable failure
+
+
+_JSONISH = st.recursive(
+    st.none() | st.booleans() | st.floats(allow_nan=True) | st.integers() | _TEXT,
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(_TEXT, inner, max_size=4),
+    max_leaves=12,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.dictionaries(
+        st.sampled_from(["angle", "angle_deg", "rate", "rate_deg", "q", "qdot", "profile"]),
+        _JSONISH,
+        max_size=4,
+    )
+)
+def test_state_document_fuzz(tmp_path_factory, doc):
+    p = tmp_path_factory.mktemp("s") / "s.json"
+    p.write_text(json.dumps(doc))
+    try:
+        x = read_state(p, MODEL)
+    except InputFileError:
+        return
+    assert x.shape == (MODEL.n_states,) and np.all(np.isfinite(x))
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.dictionaries(
+        st.sampled_from(
+            [
+                "name",
+                "length",
+                "EI",
+                "rho",
+                "E",
+                "density",
+                "width",
+                "thickness",
+                "offset",
+                "hub_inertia",
+                "other",
+            ]
+        ),
+        st.floats(allow_nan=True, allow_infinity=True) | st.integers() | _TEXT | st.booleans(),
+        max_size=7,
+    )
+)
+def test_beam_file_fuzz(tmp_path_factory, doc):
+    lines = []
+    for k, v in doc.items():
+        if isinstance(v, bool):
+            lines.append(f"{k} = {'true' if v else 'false'}")
+        elif isinstance(v, str):
+            lines.append(f"{k} = {json.dumps(v)}")
+        elif isinstance(v, float) and not np.isfinite(v):
+            lines.append(f"{k} = {'nan' if np.isnan(v) else ('inf' if v > 0 else '-inf')}")
+        else:
+            lines.append(f"{k} = {v!r}")
+    p = tmp_path_factory.mktemp("b") / "b.toml"
+    p.write_text("\n".join(lines) + "\n")
+    try:
+        beam = load_beam(p)
+    except BeamFileError:
+        return
+    assert beam.EI > 0 and beam.rho > 0 and beam.length > 0
