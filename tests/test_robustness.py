@@ -185,3 +185,47 @@ def test_beam_file_fuzz(tmp_path_factory, doc):
     except BeamFileError:
         return
     assert beam.EI > 0 and beam.rho > 0 and beam.length > 0
+
+
+@st.composite
+def fuzz_problems(draw):
+    """The adversarial pass's distribution: 1-12 modes, omega in [0.01, 30], T in [0.1, 3]."""
+    n = draw(st.integers(1, 12))
+    w = np.sort(np.array(draw(st.lists(st.floats(0.01, 30.0), min_size=n, max_size=n))))
+    b = np.array(draw(st.lists(st.floats(0.01, 1.0), min_size=n, max_size=n)))
+    b *= np.array(draw(st.lists(st.sampled_from([-1.0, 1.0]), min_size=n, max_size=n)))
+    T = draw(st.floats(0.1, 3.0))
+    family = draw(st.sampled_from(["blend-smooth", "blend-minimal", "paper"]))
+    rtol = draw(st.sampled_from([1e-9, 1e-10]))
+    seed = draw(st.integers(0, 2**31 - 1))
+    return w, b, T, family, rtol, seed
+
+
+@settings(max_examples=12, deadline=None)
+@given(fuzz_problems())
+def test_reported_error_bounds_another_simulation(problem):
+    from hubbeam import FreeMotionBlend, MinimalPolynomial, MinimalTransition, SmoothTransition
+    from hubbeam.errors import UncontrollableError
+    from hubbeam.simulate import simulate
+
+    w, b, T, family, rtol, seed = problem
+    try:
+        model = HubBeam.from_modal(w, b)
+    except UncontrollableError:
+        return  # repeated frequencies: refused, rightly
+    fam = {
+        "blend-smooth": FreeMotionBlend(SmoothTransition(2.0)),
+        "blend-minimal": FreeMotionBlend(MinimalTransition()),
+        "paper": MinimalPolynomial(),
+    }[family]
+    rng = np.random.default_rng(seed)
+    x0, x1 = rng.normal(size=model.n_states), rng.normal(size=model.n_states)
+    try:
+        m = steer(model, x0, x1, 0.0, T, rtol=rtol, trajectory=fam)
+    except PrecisionError:
+        return  # an honest refusal
+    shift = np.r_[m.x0[0], np.zeros(model.n_states - 1)]
+    panels = max(20000, int(8 * w.max() * T))
+    other = simulate(model, m.control, m.x0 - shift, (0.0, T), panels=panels, nodes_per_panel=24)
+    measured = np.linalg.norm(other.x_final - (m.x1 - shift)) / m.verification.scale
+    assert measured <= m.verification.terminal_error <= rtol
