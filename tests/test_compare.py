@@ -166,7 +166,9 @@ def test_bad_input(kwargs, word):
 
 
 def test_cli_compare_never_overwrites_without_force(tmp_path, capsys):
-    args = ["--modes", "1", "--truth-modes", "4", "--errors", "3", "--time", "2", "--no-plot"]
+    # the file handling is what is tested: two cheap methods suffice
+    args = ["--modes", "1", "--truth-modes", "4", "--errors", "1", "--time", "2", "--no-plot"]
+    args += ["--methods", "hubbeam,zv"]
     out = ["--out", str(tmp_path)]
     (tmp_path / "notes.txt").write_text("mine")
     assert compare_main([*args, *out]) == 0

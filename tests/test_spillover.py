@@ -68,7 +68,10 @@ def test_default_truth_model_grows_with_the_plan():
     from hubbeam.spillover import default_truth_modes
 
     assert default_truth_modes(4) == 60 and default_truth_modes(60) == 80
-    m = rest_to_rest(HubBeam(lab_arm(), 60), 0.1, 40.0)
+    from hubbeam.shaping import shaped_rest_to_rest
+
+    # any plan of 60 modes will do (spillover takes every plan); a shaped one is cheap
+    m = shaped_rest_to_rest(HubBeam(lab_arm(), 60), 0.1, 2.0, modes=[1])
     sp = spillover(m)
     assert sp.truth_modes == 80 and sp.planned_modes == 60
 
