@@ -78,6 +78,8 @@ LIMIT_MARGIN = 1e-7
 SVD_CUTOFF = 1e-9
 
 _SOLVER_OPTIONS: dict = {}
+#: Weight of the normalized ``int v^2`` added to least-peak objectives to pick one optimum.
+TIE_BREAK = 1e-4
 _SOLVER_OK = ("optimal", "optimal_inaccurate")
 
 
@@ -922,6 +924,7 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
 
     r = Q.shape[1]
     d = cp.Variable(r)
+    value_of = None
     # a trust region far outside any useful plan (|v| ~ 1e3 v_scale) keeps degenerate
     # programs (a residual driven to zero) bounded
     cons = [cp.norm(d, 2) <= 1e3]
@@ -974,8 +977,12 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
         q0, AQ, sc = exprs[name]
         tvar = cp.Variable()
         cons.append(cp.abs(q0 + AQ @ d) <= tvar)
-        goal = tvar
+        # a least-peak program has many optima (the peak is attained at a few instants);
+        # a tiny share of int v^2 picks the smoothest of them (less spillover, unique)
+        wq = np.sqrt(maps.quad_w) / (vs * math.sqrt(span))
+        goal = tvar + TIE_BREAK * cp.sum_squares(wq * v0 + ((wq[:, None] * Av) @ Q) @ d)
         unit_goal = sc
+        value_of = tvar
     prob = cp.Problem(cp.Minimize(goal), cons)
     try:
         import warnings
@@ -987,7 +994,8 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
         return None
     if prob.status not in _SOLVER_OK or d.value is None:
         return None
-    return Q @ d.value, float(prob.value) * unit_goal
+    value = float(prob.value if value_of is None else value_of.value)
+    return Q @ d.value, value * unit_goal
 
 
 def _exchange(opt, maps, Q, limits, objective, cap, pts):
