@@ -1,7 +1,8 @@
 """Pareto front: peak hub torque against the worst residual over +-10% (lab arm, 90 deg, 2 s).
 
 Each point of the front is ``Optimal(objective="torque", robust=0.10, max_residual_energy=E)``
-for one bound ``E``; the Gramian, ZV and ZVD (fitted into the same 2 s), the paper's
+for one bound ``E`` (1e-4 to 1e-10 J; at 1e-12 J Clarabel fails on this scaling, see
+docs/optimal.md); the Gramian, ZV and ZVD (fitted into the same 2 s), the paper's
 minimal polynomial and the smooth blend are drawn as single points. Every number is measured
 by the independent simulator on a 60-mode truth: the torque on 20001 points of the simulated
 trajectory, the residual by :func:`hubbeam.sensitivity.sensitivity`.
@@ -65,7 +66,7 @@ def main() -> None:
     front = []
     print("| plan | peak torque [N m] | worst residual +-10% [J] |")
     print("|---|---|---|")
-    for bound in (1e-4, 1e-6, 1e-8, 1e-10, 1e-12):
+    for bound in (1e-4, 1e-6, 1e-8, 1e-10):
         fam = Optimal(objective="torque", robust=BAND, max_residual_energy=bound)
         tau, res = measure(rest_to_rest(model, ANGLE, T, trajectory=fam))
         front.append((tau, res))
