@@ -3,15 +3,16 @@
 Theorem 2 fixes only the boundary derivatives ``0..2N+1`` of the flat output. :class:`Optimal`
 writes the flat output as
 
-    Y = Y_a + s(tau) (Y_b - Y_a) + p(tau)
+    Y = Y_a + s(tau) (Y_b - Y_a)
 
 where ``Y_a``, ``Y_b`` are the flat outputs of the free motions through ``x0`` and ``x1``
-(docs/theory.md section 7), ``s`` is a Bernstein polynomial whose first and last
-``m = 2N + 2 + smooth`` control points are exactly 0 and 1, and ``p`` (general boundary data
-only) a Bernstein polynomial whose first and last ``m`` control points are exactly 0. Every
-value of the interior control points of ``s`` and ``p`` gives a flat output with the required
-boundary derivatives, hence an exact steering control (and ``v``, ``v', ..., v^(smooth-1)``
-vanish at both ends). The interior points are the variables of a convex program.
+(docs/theory.md section 7; ``Y = Theta s`` for rest-to-rest data) and ``s`` is a Bernstein
+polynomial whose first and last ``m = 2N + 2 + smooth`` control points are exactly 0 and 1.
+Every value of the interior control points gives a flat output with the required boundary
+derivatives, hence an exact steering control (and ``v, v', ..., v^(smooth-1)`` vanish at both
+ends). The interior points are the variables of a convex program. (:class:`OptimalPlan` can
+also add a polynomial ``p`` with zero end points; the optimizer does not use it: for general
+data it cancels against ``s`` and the plans lose accuracy in float64.)
 
 Everything an engineer measures is affine in those points: ``v`` on a time grid, the planned
 modal state (hence the hub torque, the root moment, the tip deflection on the truth model)
