@@ -611,3 +611,35 @@ def test_record_beyond_the_modes_the_cli_accepts_is_refused(tmp_path, monkeypatc
     monkeypatch.setattr(cli, "build_parser", bounded_parser)
     with pytest.raises(InputFileError, match=r"modal\.n_modes = 2 is beyond what 'hubbeam slew"):
         read_maneuver(out)
+
+
+def test_robust_band_is_reported_and_recorded(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert call("slew", "--modes", "1", "--robust", "5", "--out", str(out)) == 0
+    text = capsys.readouterr().out
+    assert "worst over +-5%" in text and "simulated" in text
+    res = json.loads((out / "maneuver.json").read_text())["results"]
+    sens = res["sensitivity"]
+    assert sens["band"] == 0.05 and sens["points"] == cli.SENSITIVITY_POINTS
+    assert abs(sens["worst_error"]) <= 0.05
+    # the band contains e = 0, where the residual is the spillover check's (another code path)
+    assert sens["worst_residual_energy"] >= 0.999 * res["spillover"]["energy"]
+    assert read_maneuver(out).trajectory == "minimal-polynomial"
+
+
+def test_optimal_family_from_the_command_line(tmp_path, capsys):
+    paper, best = tmp_path / "paper", tmp_path / "best"
+    assert call("slew", "--modes", "1", "--trajectory", "paper", "--out", str(paper)) == 0
+    args = ["--trajectory", "optimal", "--objective", "energy", "--smooth", "0"]
+    assert call("slew", "--modes", "1", *args, "--out", str(best)) == 0
+    rec = read_maneuver(best)
+    assert rec.trajectory.startswith("optimal(objective=energy")
+    # the paper's polynomial is a member of the smooth=0 family: the optimum is not worse
+    e_paper = json.loads((paper / "maneuver.json").read_text())["results"]["control_energy"]
+    e_best = rec.results["control_energy"]
+    assert e_best <= e_paper * (1 + 1e-9)
+    assert rec.replan().trajectory.name == rec.trajectory
+    assert (
+        call("slew", "--trajectory", "optimal", "--smooth", "99", "--out", str(tmp_path / "x"))
+        == 2
+    )

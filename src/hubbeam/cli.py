@@ -160,6 +160,20 @@ def _finite(text: str) -> float:
     return x
 
 
+def _percent(text: str) -> float:
+    x = _finite(text)
+    if not 0.0 <= x < 100.0:
+        raise argparse.ArgumentTypeError(f"must be a percentage in [0, 100), got {text!r}")
+    return x
+
+
+def _smooth_order(text: str) -> int:
+    n = _count(text) if text.strip() not in ("0", "+0") else 0
+    if n > 16:
+        raise argparse.ArgumentTypeError(f"must be at most 16, got {text!r}")
+    return n
+
+
 def _positive(text: str) -> float:
     x = _finite(text)
     if x <= 0:
@@ -190,12 +204,43 @@ TRAJECTORIES = {
     "paper": lambda: MinimalPolynomial(),
     "smooth": lambda: FreeMotionBlend(SmoothTransition(3.0)),
     "robust": lambda: RobustPolynomial(2),
+    "optimal": lambda: None,  # built from --objective, --robust, --max-residual, --smooth
 }
+#: Default of ``--trajectory``.
+DEFAULT_TRAJECTORY = "auto"
+#: ``--objective`` choices (hubbeam.optimal.OBJECTIVES) and the default.
+OBJECTIVES = ("peak", "energy", "torque", "root_moment", "residual")
+DEFAULT_OBJECTIVE = "torque"
+
+
+#: Frequency errors on which the summary's worst residual is simulated (denser than the
+#: optimal family's own band grid, as the figure must come from a denser check).
+SENSITIVITY_POINTS = 61
+
+
+def _band(args: argparse.Namespace) -> float:
+    """The frequency-error band of ``--robust`` as a fraction (0: none)."""
+    return 0.0 if not getattr(args, "robust", None) else args.robust / 100.0
+
+
+def _family(args: argparse.Namespace) -> Any:
+    """The flat-output family the options ask for."""
+    if args.trajectory != "optimal":
+        return TRAJECTORIES[args.trajectory]()
+    from .optimal import Optimal
+
+    robust = None if not args.robust else args.robust / 100.0
+    return Optimal(
+        objective=args.objective,
+        robust=robust,
+        max_residual_energy=args.max_residual,
+        smooth=args.smooth,
+    )
 
 
 def _plan_options(args: argparse.Namespace) -> dict[str, Any]:
     return {
-        "trajectory": TRAJECTORIES[args.trajectory](),
+        "trajectory": _family(args),
         "rtol": args.rtol,
         "budget": args.max_seconds,
     }
@@ -418,12 +463,46 @@ def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
     p.add_argument(
         "--trajectory",
         choices=sorted(TRAJECTORIES),
-        default="auto",
+        default=DEFAULT_TRAJECTORY,
         help="flat-output family: 'paper' (the minimal polynomial of Theorem 2), 'smooth' "
         "(free-motion blend with SmoothTransition(3): lower peaks for many modes), 'robust' "
         "(rest-to-rest only: RobustPolynomial(2), insensitive to frequency errors) or 'auto' "
         "(the library's default: paper for rest-to-rest, the blend with SmoothTransition(2) "
-        "otherwise)",
+        "otherwise) or 'optimal' (hubbeam.Optimal: the member of Theorem 2's family that is "
+        "best for --objective within --robust/--max-residual/--smooth)",
+    )
+    p.add_argument(
+        "--objective",
+        choices=OBJECTIVES,
+        default=DEFAULT_OBJECTIVE,
+        help="with --trajectory optimal: what the plan minimizes: peak |v|, int v^2, peak hub "
+        f"torque, peak root moment, or the worst residual over the band (default "
+        f"{DEFAULT_OBJECTIVE})",
+    )
+    p.add_argument(
+        "--robust",
+        type=_percent,
+        default=None,
+        metavar="PCT",
+        help="frequency error band [percent]: the summary reports the worst residual "
+        "vibration over +-PCT (simulated); with --trajectory optimal and --max-residual the "
+        "plan keeps it below that bound over the band",
+    )
+    p.add_argument(
+        "--max-residual",
+        type=_positive,
+        default=None,
+        metavar="J",
+        help="with --trajectory optimal: bound on the residual vibration energy [J] over the "
+        "--robust band (nominal without it)",
+    )
+    p.add_argument(
+        "--smooth",
+        type=_smooth_order,
+        default=2,
+        metavar="K",
+        help="with --trajectory optimal: v and its first K-1 derivatives vanish at both ends, "
+        "so the torque starts and ends without a jump (0 allows jumps; default 2)",
     )
     p.add_argument(
         "--rtol",
@@ -561,6 +640,14 @@ def _finish(
         from .spillover import spillover
 
         spill = spillover(maneuver, spillover_truth_modes(maneuver.model.n_modes))
+    sens, band = None, _band(args)
+    if band > 0.0 and maneuver.model.beam is not None:
+        from .sensitivity import sensitivity
+
+        progress(0.47, f"residuals over +-{100 * band:g}% frequency errors")
+        sens = sensitivity(
+            maneuver, band, SENSITIVITY_POINTS, spillover_truth_modes(maneuver.model.n_modes)
+        )
     doc = maneuver_document(
         maneuver,
         samples,
@@ -569,6 +656,8 @@ def _finish(
         files=files,
         version=__version__,
         spillover=spill,
+        sensitivity=sens,
+        band=band,
     )
     with output_directory(out, force=args.force) as tmp:
         progress(0.5, "writing trajectory.csv")
@@ -668,8 +757,16 @@ def summary(doc: dict[str, Any], headline: str, out: Path) -> str:
         f"  precision             {ver['precision']}",
         f"  {spill_label:<22}tip {r['spillover']['tip_amplitude']:.2e} m, "
         f"{r['spillover']['energy_unmodelled']:.2e} J (unmodelled modes, simulated)",
-        f"  wrote {out}/: maneuver.json trajectory.csv beam.toml {' '.join(figs)}",
     ]
+    sens = r.get("sensitivity")
+    if sens:
+        band = f"worst over +-{100 * sens['band']:g}%"
+        lines.append(
+            f"  {band:<22}{sens['worst_residual_energy']:.2e} J at e = "
+            f"{100 * sens['worst_error']:+.1f}% (frequencies off, {sens['points']} errors, "
+            f"{sens['truth_modes']}-mode truth, simulated)"
+        )
+    lines.append(f"  wrote {out}/: maneuver.json trajectory.csv beam.toml {' '.join(figs)}")
     return "\n".join(lines)
 
 

@@ -533,13 +533,32 @@ def spillover_document(spill: Any) -> dict[str, Any] | None:
     }
 
 
-def results_document(maneuver: Any, samples: Samples, spill: Any = None) -> dict[str, Any]:
+def sensitivity_document(sens: Any, band: float) -> dict[str, Any] | None:
+    """The ``sensitivity`` block from a :class:`hubbeam.sensitivity.Sensitivity` (or None)."""
+    if sens is None:
+        return None
+    return {
+        "band": float(band),
+        "points": int(np.asarray(sens.errors).size),
+        "truth_modes": int(sens.truth_modes),
+        "worst_residual_energy": float(sens.worst_residual_energy),
+        "worst_error": float(sens.worst_error),
+        "worst_tip_amplitude": float(np.nanmax(sens.tip_amplitude)),
+        "method": "independent simulation of the truth model with every frequency scaled by 1 + e",
+    }
+
+
+def results_document(
+    maneuver: Any, samples: Samples, spill: Any = None, sens: Any = None, band: float = 0.0
+) -> dict[str, Any]:
     """The ``results`` block: peaks (over the samples of ``trajectory.csv``) and energies.
 
-    Nothing is simulated here: ``spill`` is the caller's spillover result (or None).
+    Nothing is simulated here: ``spill`` and ``sens`` are the caller's spillover and
+    sensitivity results (or None).
     """
     return {
         "spillover": spillover_document(spill),
+        "sensitivity": sensitivity_document(sens, band),
         "peak_control": float(maneuver.peak_control),
         "control_energy": float(maneuver.control_energy),
         "peak_torque": float(np.max(np.abs(samples.torque))),
@@ -584,6 +603,8 @@ def maneuver_document(
     files: Mapping[str, Any],
     version: str = "",
     spillover: Any = None,
+    sensitivity: Any = None,
+    band: float = 0.0,
 ) -> dict[str, Any]:
     """The content of ``maneuver.json`` (schema ``hubbeam.maneuver`` version 1).
 
@@ -604,6 +625,9 @@ def maneuver_document(
     spillover : hubbeam.spillover.Spillover, optional
         The truth-model check the caller ran; recorded in ``results.spillover`` (null when
         not given). Writing a record never simulates or plans.
+    sensitivity : hubbeam.sensitivity.Sensitivity, optional
+        The frequency-error check the caller ran over ``+-band``; recorded in
+        ``results.sensitivity`` (null when not given).
     """
     model = maneuver.model
     return {
@@ -625,7 +649,7 @@ def maneuver_document(
             "start": _physical_state(model, maneuver.x0),
             "end": _physical_state(model, maneuver.x1),
         },
-        "results": results_document(maneuver, samples, spillover),
+        "results": results_document(maneuver, samples, spillover, sensitivity, band),
         "verification": verification_document(maneuver),
         "files": dict(files),
         "units": dict(UNITS),
