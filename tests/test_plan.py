@@ -40,6 +40,12 @@ def _python_control():
     return point_to_point(MODEL, X0, X1, 0.0, 2.0)
 
 
+def _optimal():
+    from hubbeam.optimal import Optimal
+
+    return Optimal(objective="energy")
+
+
 PLANNERS = {
     "paper": lambda: rest_to_rest(MODEL, math.radians(45), 2.0),
     "smooth-blend": lambda: rest_to_rest(
@@ -60,6 +66,7 @@ PLANNERS = {
         MODEL, math.radians(45), 1.5, shaper="zv", profile="smooth"
     ),
     "python-control": _python_control,
+    "optimal": lambda: rest_to_rest(MODEL, math.radians(45), 2.0, trajectory=_optimal()),
 }
 
 
