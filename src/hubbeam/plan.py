@@ -131,6 +131,7 @@ class SimulatedState(PhysicalOutputs):
     t1: float
 
     def control(self, t: object) -> np.ndarray:  # pragma: no cover - provided by the class
+        """Provided by the class using the mixin."""
         raise NotImplementedError
 
     def state(self, t: object) -> np.ndarray:

@@ -44,12 +44,15 @@ class Float64Backend:
 
     # scalars -------------------------------------------------------------------------
     def real(self, x: float) -> float:
+        """A real scalar of this backend (a Python float)."""
         return float(x)
 
     def imag_unit(self) -> complex:
+        """The imaginary unit of this backend."""
         return 1j
 
     def to_float(self, x) -> complex:
+        """A backend scalar as a Python complex."""
         return complex(x)
 
     # polynomials ---------------------------------------------------------------------
@@ -75,9 +78,11 @@ class Float64Backend:
         return self.fit(bz.from_endpoint_derivatives(np.asarray(d0), np.asarray(d1), n))
 
     def complex_poly(self, p: np.ndarray) -> np.ndarray:
+        """The polynomial ``p`` with complex coefficients."""
         return np.asarray(p, dtype=complex)
 
     def deriv(self, p: np.ndarray) -> np.ndarray:
+        """``dp/dtau``, kept at the backend degree."""
         return bz.derivative_same_degree(p)
 
     def mul_linear(self, p: np.ndarray, r0, r1) -> np.ndarray:
@@ -95,6 +100,7 @@ class Float64Backend:
         return mat @ c
 
     def values(self, p: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``p(tau)`` (de Casteljau) at an array of ``tau`` in ``[0, 1]``."""
         return bz.evaluate(p, tau)
 
 
@@ -121,12 +127,15 @@ class ArbBackend:
 
     # scalars -------------------------------------------------------------------------
     def real(self, x: float):
+        """A real scalar of this backend: the float ``x`` as an exact ``arb``."""
         return self.flint.arb(float(x))
 
     def imag_unit(self):
+        """The imaginary unit as an ``acb``."""
         return self.flint.acb(0, 1)
 
     def exact(self, q: Fraction):
+        """The rational ``q`` as an ``arb`` ball at the working precision."""
         return self.flint.arb(self.flint.fmpq(q.numerator, q.denominator))
 
     # polynomials ---------------------------------------------------------------------
@@ -188,21 +197,26 @@ class ArbBackend:
         return f.arb_poly(coeffs)
 
     def complex_poly(self, p):
+        """The polynomial ``p`` as an ``acb_poly``."""
         return self.flint.acb_poly(p)
 
     def to_float(self, x) -> complex:
+        """The midpoint of a backend scalar as a Python complex."""
         return complex(_mid(self.flint.acb(x)))
 
     def deriv(self, p):
+        """``dp/dtau``."""
         return p.derivative()
 
     def mul_linear(self, p, r0, r1):
+        """``p (r0 + r1 tau)`` (complex if either factor is)."""
         f = self.flint
         if isinstance(r0, f.acb) or isinstance(r1, f.acb) or isinstance(p, f.acb_poly):
             return f.acb_poly(p) * f.acb_poly([r0, r1])
         return p * f.arb_poly([r0, r1])
 
     def fit(self, p):
+        """``p`` itself: the monomial representation needs no degree elevation."""
         return p
 
     def _nodes(self, m: int):

@@ -137,6 +137,7 @@ class Maneuver(PhysicalOutputs):
 
     @property
     def duration(self) -> float:
+        """``t1 - t0`` [s]."""
         return self.t1 - self.t0
 
     def control(self, t: object) -> np.ndarray:

@@ -59,14 +59,17 @@ class Problem:
 
     @property
     def n_modes(self) -> int:
+        """Number of modes ``N``."""
         return int(self.omega.size)
 
     @property
     def T(self) -> float:
+        """Duration ``t1 - t0`` [s]."""
         return self.t1 - self.t0
 
     @property
     def is_rest_to_rest(self) -> bool:
+        """Whether the hub and the beam are at rest at both ends."""
         return bool(np.all(self.x0[1:] == 0.0) and np.all(self.x1[1:] == 0.0))
 
 
@@ -99,6 +102,7 @@ class MinimalPolynomial:
     name = "minimal-polynomial"
 
     def degree(self, n_modes: int) -> int:
+        """``4 n_modes + 3``, the least degree meeting the ``4N + 4`` endpoint values."""
         return 4 * n_modes + 3
 
     def _poly(self, be, problem: Problem, sc):
@@ -112,6 +116,7 @@ class MinimalPolynomial:
         return be.hermite(d0, d1, self.degree(n))
 
     def control(self, be, problem: Problem) -> ModalSeries:
+        """The control of Theorem 2 for this polynomial, in backend ``be``."""
         sc = flat.scalars(be, problem.omega, problem.b, problem.T)
         p = self._poly(be, problem, sc)
         return _series(be, problem, [flat.rigid_control(be, sc, p)], None)
@@ -123,6 +128,7 @@ class MinimalPolynomial:
         return _series(be, problem, flat.rigid_state(be, sc, p), None), False
 
     def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
+        """``Y`` or one of its derivatives, in backend ``be``."""
         sc = flat.scalars(be, problem.omega, problem.b, problem.T)
         p = self._poly(be, problem, sc)
         return _series(be, problem, [flat.rigid_flat(be, sc, p, derivative)], None), False
@@ -158,9 +164,11 @@ class RobustPolynomial:
 
     @property
     def name(self) -> str:
+        """``robust-polynomial(order=K)``."""
         return f"robust-polynomial(order={self.order})"
 
     def degree(self, n_modes: int) -> int:
+        """``4 order N + 3``."""
         return 2 * (2 * self.order * n_modes + 2) - 1
 
     def _poly(self, be, problem: Problem, sc):
@@ -177,18 +185,21 @@ class RobustPolynomial:
         return p
 
     def control(self, be, problem: Problem) -> ModalSeries:
+        """``v = D^2 F(D)^order [Theta s]``, in backend ``be``."""
         sc = flat.scalars(be, problem.omega, problem.b, problem.T)
         return _series(
             be, problem, [flat.rigid_control(be, sc, self._poly(be, problem, sc))], None
         )
 
     def state(self, be, problem: Problem) -> tuple[ModalSeries, bool]:
+        """The planned state (the free motion is not added: rest-to-rest)."""
         sc = flat.scalars(be, problem.omega, problem.b, problem.T)
         return _series(
             be, problem, flat.rigid_state(be, sc, self._poly(be, problem, sc)), None
         ), False
 
     def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
+        """``Y`` or one of its derivatives, in backend ``be``."""
         sc = flat.scalars(be, problem.omega, problem.b, problem.T)
         p = self._poly(be, problem, sc)
         return _series(be, problem, [flat.rigid_flat(be, sc, p, derivative)], None), False
@@ -281,12 +292,15 @@ class SmoothTransition:
 
     @property
     def name(self) -> str:
+        """``smooth(spread=S)``."""
         return f"smooth(spread={self.spread:g})"
 
     def degree(self, n_modes: int) -> int:
+        """``ceil(spread (4N + 4)) - 1``."""
         return int(np.ceil(self.spread * (4 * n_modes + 4))) - 1
 
     def points(self, n_modes: int) -> np.ndarray:
+        """The Bernstein control points: ``2N + 2`` zeros, the smooth step, ``2N + 2`` ones."""
         n = self.degree(n_modes)
         m = 2 * n_modes + 2
         c = np.zeros(n + 1)
@@ -315,9 +329,11 @@ class FreeMotionBlend:
 
     @property
     def name(self) -> str:
+        """``free-motion-blend(<transition name>)``."""
         return f"free-motion-blend({self.transition.name})"
 
     def degree(self, n_modes: int) -> int:
+        """The transition's degree plus one (the rigid part multiplies it by a line)."""
         return self.transition.degree(n_modes) + 1
 
     def _parts(self, be, problem: Problem):
@@ -337,6 +353,7 @@ class FreeMotionBlend:
         return sc, sr, s_modal, active
 
     def control(self, be, problem: Problem) -> ModalSeries:
+        """``v = P(D)[s (Y_b - Y_a)]``, per mode with the shifted operators."""
         sc, sr, s, active = self._parts(be, problem)
         if be.name == "float64":
             gs = flat.modal_controls_float64(be, problem.omega, problem.b, problem.T, active, s)
@@ -346,11 +363,13 @@ class FreeMotionBlend:
         return _series(be, problem, [flat.rigid_control(be, sc, sr)], modal)
 
     def state(self, be, problem: Problem) -> tuple[ModalSeries, bool]:
+        """The planned state minus the free motion from ``x0`` (flag True)."""
         sc, sr, s, active = self._parts(be, problem)
         modal = {j: flat.modal_state(be, sc, j, s) for j in active}
         return _series(be, problem, flat.rigid_state(be, sc, sr), modal), True
 
     def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
+        """``Y - Y_a`` or its derivative (flag True: add ``Y_a``)."""
         sc, sr, s, active = self._parts(be, problem)
         chat = np.array([complex(be.to_float(c)) for c in _chat(be, sc)])
         rigid = [flat.rigid_flat(be, sc, sr, derivative)]
