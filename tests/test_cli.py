@@ -643,3 +643,34 @@ def test_optimal_family_from_the_command_line(tmp_path, capsys):
         call("slew", "--trajectory", "optimal", "--smooth", "99", "--out", str(tmp_path / "x"))
         == 2
     )
+
+
+def test_two_concurrent_runs_into_one_out(tmp_path):
+    # both plan at once into the same new directory: one wins, the other is refused (exit 2)
+    # or, with --force, replaces it whole; never a mixed or partial directory
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    for force in ([], ["--force"]):
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-m", "hubbeam", "slew", "--modes", str(n), "--out", "o", *force],
+                cwd=tmp_path,
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            for n in (1, 2)
+        ]
+        codes = sorted(p.wait(timeout=300) for p in procs)
+        assert codes in ([0, 0], [0, 2]), codes
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]  # no temporaries left
+        doc = json.loads((tmp_path / "o" / "maneuver.json").read_text())
+        listed = {
+            "maneuver.json",
+            "trajectory.csv",
+            "beam.toml",
+            *doc["files"]["figures"].values(),
+        }
+        assert {p.name for p in (tmp_path / "o").iterdir()} == listed
+        n = doc["modal"]["n_modes"]
+        assert len(read_trajectory(tmp_path / "o" / "trajectory.csv").q) == n  # one run's files
