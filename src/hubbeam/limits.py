@@ -12,7 +12,8 @@ respects every limit:
   duration that falls as the slew gets slower, after bracketing its crossing of 1. The plan
   at the root is then made with the limits imposed (and checked densely on the truth model
   by the independent simulator, see :mod:`hubbeam.optimal`); if that dense check needs a
-  little more time, the duration is raised in steps of ``duration_tol``.
+  little more time, the duration is raised by ``duration_tol``, then twice, four times as
+  much, and so on.
 """
 
 from __future__ import annotations
@@ -202,12 +203,12 @@ def _fastest_optimal(
         root = scipy.optimize.brentq(excess, lo, hi, xtol=0.25 * tol * lo, rtol=0.25 * tol)
     duration = root
     last = None
-    for _ in range(40):
+    for k in range(16):  # steps of tol, 2 tol, 4 tol, ... above the root
         try:
             return rest_to_rest(model, angle, min(duration, t_max), trajectory=family, **kwargs)
         except (InfeasibleError, PrecisionError) as exc:
             last = exc
             if duration >= t_max:
                 break
-            duration *= 1.0 + tol
+            duration *= 1.0 + tol * 2.0**k
     raise ValueError(f"no slew of up to max_duration={t_max:g} s meets {names}: {last}")

@@ -69,6 +69,9 @@ LIMITS = {
 }
 #: Free interior Bernstein points of ``s`` when ``degree`` is not given.
 DEFAULT_FREE = 160
+#: The same for ``objective="energy"`` (measured, lab arm N = 10, 2 s: int v^2 = 4.29 with
+#: 160 free points, 4.11 with 240; the Gramian's minimum over all controls is 3.70).
+DEFAULT_FREE_ENERGY = 240
 #: Refinements of a limit after the dense check before giving up.
 MAX_REFINEMENTS = 4
 #: A limit counts as met when the dense peak is below ``limit * (1 - LIMIT_MARGIN)``.
@@ -134,8 +137,9 @@ class Optimal:
         Modes of the truth model (of the same beam; a model from modal data is its own truth).
         Default 60.
     degree : int, optional
-        Degree of the flat output's polynomial; default ``4N + 4 + 2 smooth + 40`` (40 free
-        interior points).
+        Degree of the flat output's polynomial; default ``4N + 4 + 2 smooth`` plus
+        :data:`DEFAULT_FREE` free interior points (:data:`DEFAULT_FREE_ENERGY` for the
+        energy objective, a single cheap quadratic program that profits most from them).
     band_points : int
         Least number of frequency errors on which the band is imposed (more are used when the
         truth's low modes need them). Default 21.
@@ -267,7 +271,8 @@ class Optimal:
         """Degree of the flat output's polynomial for ``n_modes`` modes."""
         m = self.order(n_modes)
         if self.flat_degree is None:
-            return 2 * m + DEFAULT_FREE
+            free = DEFAULT_FREE_ENERGY if self.objective == "energy" else DEFAULT_FREE
+            return 2 * m + free
         if self.flat_degree < 2 * m + 2:
             raise ValueError(
                 f"degree must be at least {2 * m + 2} for {n_modes} modes and smooth="
@@ -1216,6 +1221,7 @@ def least_scaled_peak(opt: Optimal, model: HubBeam, problem: Problem) -> float:
         raise ValueError("least_scaled_peak needs at least one limit")
     truth = truth_model(model, opt.truth_modes)
     maps = _build_maps(opt, model, problem)
+    maps.model = None  # no exact re-evaluation of the band here: the final plan does it
     sol = _solve(opt, maps, limits, "minmax", _residual_cap(opt, truth))
     return math.inf if sol is None else float(sol.value)
 
