@@ -178,3 +178,12 @@ def test_cli_compare_never_overwrites_without_force(tmp_path, capsys):
     assert (tmp_path / "compare_N1.json").read_text() == first
     assert compare_main([*args, *out, "--force"]) == 0
     assert (tmp_path / "notes.txt").read_text() == "mine"
+
+
+def test_optimal_row_is_robust_where_the_paper_is_not(small):
+    opt, paper = small.row("hubbeam-optimal"), small.row("hubbeam")
+    assert opt.ok and opt.terminal_error <= 1e-9
+    # measured by compare's own simulation of the truth (not by the optimizer): within the
+    # +-10% band the residual stays near the 1e-10 J it was planned for, far below the paper's
+    assert max(opt.sensitivity) < 1e-3 * max(paper.sensitivity)
+    assert max(opt.sensitivity) <= 2e-10

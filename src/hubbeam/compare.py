@@ -7,6 +7,11 @@ Methods
 -------
 ``hubbeam``
     The flat-output plan, :func:`hubbeam.steer.rest_to_rest` (its default family).
+``hubbeam-smooth``, ``hubbeam-robust``
+    The free-motion blend with ``SmoothTransition(3)``; ``RobustPolynomial(2)``.
+``hubbeam-optimal``
+    :class:`hubbeam.Optimal`: least peak acceleration with a residual energy below
+    :data:`OPTIMAL_MAX_RESIDUAL` over +-10% frequency errors on the truth model.
 ``gramian``
     The minimum-energy control through the controllability Gramian,
     :func:`hubbeam.gramian.minimum_energy` (Van Loan ``expm`` in float64, closed-form
@@ -91,6 +96,7 @@ METHODS = (
     "hubbeam",
     "hubbeam-smooth",
     "hubbeam-robust",
+    "hubbeam-optimal",
     "gramian",
     "zv",
     "zvd",
@@ -342,17 +348,36 @@ def _zero_outside(f, t0: float, t1: float):
     return v
 
 
+#: The optimal row: least peak acceleration with a residual below this [J] over +-10%.
+OPTIMAL_MAX_RESIDUAL = 1e-10
+
+
 def _plan_hubbeam(
-    model: HubBeam, angle: float, duration: float, t0: float, variant: str = "hubbeam"
+    model: HubBeam,
+    angle: float,
+    duration: float,
+    t0: float,
+    variant: str = "hubbeam",
+    truth_modes: int = 60,
 ) -> _Plan:
     from .steer import rest_to_rest
     from .trajectory import FreeMotionBlend, RobustPolynomial, SmoothTransition
 
-    family = {
-        "hubbeam": None,
-        "hubbeam-smooth": FreeMotionBlend(SmoothTransition(3.0)),
-        "hubbeam-robust": RobustPolynomial(2),
-    }[variant]
+    if variant == "hubbeam-optimal":
+        from .optimal import Optimal
+
+        family = Optimal(
+            objective="peak",
+            robust=0.10,
+            max_residual_energy=OPTIMAL_MAX_RESIDUAL,
+            truth_modes=truth_modes,
+        )
+    else:
+        family = {
+            "hubbeam": None,
+            "hubbeam-smooth": FreeMotionBlend(SmoothTransition(3.0)),
+            "hubbeam-robust": RobustPolynomial(2),
+        }[variant]
     m = rest_to_rest(model, angle, duration, t0=t0, trajectory=family)
     fam = getattr(m.trajectory, "name", type(m.trajectory).__name__)
     return _Plan(
@@ -692,7 +717,7 @@ def compare(
             best = math.inf
             for _ in range(repeats):
                 if method.startswith("hubbeam"):
-                    plan = _plan_hubbeam(model, angle, duration, t0, method)
+                    plan = _plan_hubbeam(model, angle, duration, t0, method, truth.n_modes)
                 elif method == "gramian":
                     plan = _plan_gramian(model, x0, x1, t0, t1)
                 elif method in ("zv", "zvd", "zv-fit", "zvd-fit"):
