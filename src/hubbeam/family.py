@@ -111,16 +111,20 @@ class Family(Protocol):
 _FAMILY_METHODS = ("degree", "control", "state", "flat_output")
 
 
-def check_family(family: object) -> None:
-    """Raise ``TypeError`` unless ``family`` satisfies :class:`Family` (names what is missing)."""
-    missing = [m for m in _FAMILY_METHODS if not callable(getattr(family, m, None))]
-    if not isinstance(getattr(family, "name", None), str):
+def _require(obj: object, methods: tuple[str, ...], what: str) -> None:
+    """Raise ``TypeError`` naming the methods (and ``name``) that ``obj`` lacks."""
+    missing = [m for m in methods if not callable(getattr(obj, m, None))]
+    if not isinstance(getattr(obj, "name", None), str):
         missing.append("name")
     if missing:
-        raise TypeError(
-            f"trajectory must be a flat-output family (hubbeam.family.Family); {family!r} "
-            f"lacks {', '.join(repr(m) for m in missing)}"
-        )
+        raise TypeError(f"{what}; {obj!r} lacks {', '.join(repr(m) for m in missing)}")
+
+
+def check_family(family: object) -> None:
+    """Raise ``TypeError`` unless ``family`` satisfies :class:`Family` (names what is missing)."""
+    _require(
+        family, _FAMILY_METHODS, "trajectory must be a flat-output family (hubbeam.family.Family)"
+    )
 
 
 def check_transition(transition: object, n_modes: int) -> np.ndarray:
@@ -134,14 +138,7 @@ def check_transition(transition: object, n_modes: int) -> np.ndarray:
         If the points have the wrong number, are not finite, or do not start with
         ``2 n_modes + 2`` zeros and end with as many ones.
     """
-    missing = [m for m in ("degree", "points") if not callable(getattr(transition, m, None))]
-    if not isinstance(getattr(transition, "name", None), str):
-        missing.append("name")
-    if missing:
-        raise TypeError(
-            f"transition must be a hubbeam.family.Transition; {transition!r} lacks "
-            f"{', '.join(repr(m) for m in missing)}"
-        )
+    _require(transition, ("degree", "points"), "transition must be a hubbeam.family.Transition")
     degree = int(transition.degree(n_modes))
     m = 2 * n_modes + 2
     if degree < 2 * m - 1:
