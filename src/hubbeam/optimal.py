@@ -1226,12 +1226,23 @@ def least_scaled_peak(opt: Optimal, model: HubBeam, problem: Problem) -> float:
     return math.inf if sol is None else float(sol.value)
 
 
+def _quantity(truth: HubBeam, name: str, v: np.ndarray, x: np.ndarray) -> np.ndarray:
+    if name == "torque":
+        return truth.torque(v, x)
+    if name == "root_moment":
+        return truth.root_moment(x)
+    return truth.tip_deflection(x)
+
+
 def dense_peaks(plan, model: HubBeam, problem: Problem, truth: HubBeam, which) -> dict:
     """Peaks of the limited quantities, by the independent simulator on the truth model.
 
-    ``v`` from the verified plan; the truth state from :func:`hubbeam.simulate.simulate` at
-    dense output times (at least 20001, 8 per period of the fastest truth mode up to 100001),
-    then local refinement of ``|v|`` at its largest samples.
+    ``v`` from the verified plan (dense samples with local zooms); the truth state from
+    :func:`hubbeam.simulate.simulate` at 20001 uniform output times, then, around the 12
+    largest local maxima of each quantity, simulated again from the state at the start of
+    the neighbouring interval on 257 output times (as fine as 100000 samples a second for a
+    one-second slew; the quantities vary on the scale of the fastest truth mode only through
+    its quasi-static share, which the zooms resolve).
     """
     from .simulate import simulate
 
@@ -1240,19 +1251,23 @@ def dense_peaks(plan, model: HubBeam, problem: Problem, truth: HubBeam, which) -
     if "acceleration" in which:
         out["acceleration"] = view.peak_control
     rest = [w for w in which if w != "acceleration"]
-    if rest:
-        cycles = float(np.max(truth.omega)) * problem.T / (2 * np.pi)
-        n = int(min(max(20001, 8 * cycles), 100001))
-        times = np.linspace(problem.t0, problem.t1, n)
-        x0 = embed(problem.x0, truth.n_states)
-        sim = simulate(truth, view.control, x0, (problem.t0, problem.t1), times=times)
-        v = view.control(times)
-        for name in rest:
-            if name == "torque":
-                q = truth.torque(v, sim.x)
-            elif name == "root_moment":
-                q = truth.root_moment(sim.x)
-            else:
-                q = truth.tip_deflection(sim.x)
-            out[name] = float(np.max(np.abs(q)))
+    if not rest:
+        return out
+    times = np.linspace(problem.t0, problem.t1, 20001)
+    x0 = embed(problem.x0, truth.n_states)
+    span = (problem.t0, problem.t1)
+    sim = simulate(truth, view.control, x0, span, times=times)
+    v = view.control(times)
+    for name in rest:
+        q = np.abs(_quantity(truth, name, v, sim.x))
+        best = float(np.max(q))
+        inner = np.flatnonzero((q[1:-1] >= q[:-2]) & (q[1:-1] >= q[2:])) + 1
+        cand = np.concatenate([[0, q.size - 1], inner])
+        for i in cand[np.argsort(q[cand])[-12:]]:
+            lo, hi = max(i - 1, 0), min(i + 1, q.size - 1)
+            fine = np.linspace(times[lo], times[hi], 257)
+            zoom = simulate(truth, view.control, sim.x[:, lo], (fine[0], fine[-1]), times=fine)
+            qz = np.abs(_quantity(truth, name, view.control(fine), zoom.x))
+            best = max(best, float(np.max(qz)))
+        out[name] = best
     return out
