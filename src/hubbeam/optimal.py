@@ -1085,11 +1085,16 @@ def _solve(opt, maps, limits, objective, cap, band=None) -> _Solution | None:
     Q = _basis(maps)
     rho = maps.truth.rho
     pts = _initial_band(opt) if band is None else np.asarray(band, dtype=float)
-    out = _exchange(opt, maps, Q, limits, objective, cap, pts)
+    exact = cap is not None and maps.model is not None
+    if exact:  # one solve, then exchange rounds on predictions corrected by a measurement
+        first = _solve_once(maps, Q, limits, objective, cap, pts)
+        out = None if first is None else (*first, pts)
+    else:
+        out = _exchange(opt, maps, Q, limits, objective, cap, pts)
     if out is None:
         return None
     c, value, pts = out
-    if cap is not None and maps.model is not None:
+    if exact:
         bound = 0.5 * rho * cap**2
         for _ in range(3):
             maps.correction = None
