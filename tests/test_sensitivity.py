@@ -90,3 +90,19 @@ def test_bad_arguments():
         sensitivity(plan, points=0, model=model)
     with pytest.raises(ValueError, match="control"):
         sensitivity(object(), model=model)
+
+
+def test_maneuver_exposes_its_sensitivity():
+    import math
+
+    from hubbeam import HubBeam, lab_arm, rest_to_rest
+    from hubbeam.spillover import spillover
+
+    m = rest_to_rest(HubBeam(lab_arm(), 1), math.pi / 2, 2.0)
+    assert m.report is None  # only the optimal family reports on itself
+    s = m.sensitivity(0.05, 11, 20)
+    assert s.errors.size == 11 and s.truth_modes == 20
+    # e = 0 is the nominal truth: the spillover check (another code path) agrees
+    nominal = float(s.residual_energy[5])
+    assert abs(nominal - spillover(m, 20).energy) <= 1e-9 * nominal
+    assert m.worst_residual_energy >= nominal

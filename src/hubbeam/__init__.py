@@ -49,6 +49,7 @@ _EXPORTS: dict[str, str] = {
     "RobustPolynomial": "trajectory",
     "SmoothTransition": "trajectory",
     "Optimal": "optimal",
+    "InfeasibleError": "optimal",
     # one result contract for every planner, one precision vocabulary
     "Plan": "plan",
     "check_plan": "plan",

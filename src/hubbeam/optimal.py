@@ -1116,10 +1116,18 @@ def _limits(opt: Optimal) -> dict:
     return {LIMITS[k]: getattr(opt, k) for k in LIMITS if getattr(opt, k) is not None}
 
 
+#: Fraction of ``max_residual_energy`` the program imposes: the band is imposed on a grid
+#: of errors and the residual between grid points (and the simulator's exact evaluation)
+#: can exceed the grid's values slightly (measured: by 1% at 1e-10 J without a margin), so
+#: the program aims 10% below the bound and the independent check on a denser grid stays
+#: under it.
+RESIDUAL_MARGIN = 0.9
+
+
 def _residual_cap(opt: Optimal, truth: HubBeam) -> float | None:
     if opt.max_residual_energy is None:
         return None
-    return math.sqrt(2.0 * opt.max_residual_energy / truth.rho)
+    return math.sqrt(2.0 * RESIDUAL_MARGIN * opt.max_residual_energy / truth.rho)
 
 
 def _plan_from(opt, maps, sol, model, problem, peaks=None) -> OptimalPlan:

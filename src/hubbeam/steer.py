@@ -136,6 +136,38 @@ class Maneuver(PhysicalOutputs):
         return self.verification.precision
 
     @property
+    def report(self) -> object:
+        """The family's own report where it has one (:class:`hubbeam.optimal.OptimalReport`).
+
+        For an optimal plan: its peaks, energies and the worst residual over its band, each
+        measured by the independent simulator on a grid denser than the optimizer's. None
+        for the other families.
+        """
+        return getattr(self.trajectory, "report", None)
+
+    def sensitivity(self, band: float = 0.10, points: int = 201, truth_modes: int = 60):
+        """Residuals on the truth model with every frequency scaled by ``1 + e``, ``|e| <= band``.
+
+        :func:`hubbeam.sensitivity.sensitivity` of this plan (the independent simulator).
+        """
+        from .sensitivity import sensitivity
+
+        return sensitivity(self, band, points, truth_modes)
+
+    @cached_property
+    def worst_residual_energy(self) -> float:
+        """Worst residual energy [J] over +-10% frequency errors on a 60-mode truth.
+
+        The optimal family's own simulated report where it has one, otherwise
+        :meth:`sensitivity` on 201 errors.
+        """
+        rep = self.report
+        value = getattr(rep, "worst_residual_energy", None)
+        if value is not None and getattr(rep, "band", None) == 0.10:
+            return float(value)
+        return self.sensitivity().worst_residual_energy
+
+    @property
     def duration(self) -> float:
         """``t1 - t0`` [s]."""
         return self.t1 - self.t0
