@@ -674,3 +674,20 @@ def test_two_concurrent_runs_into_one_out(tmp_path):
         assert {p.name for p in (tmp_path / "o").iterdir()} == listed
         n = doc["modal"]["n_modes"]
         assert len(read_trajectory(tmp_path / "o" / "trajectory.csv").q) == n  # one run's files
+
+
+def test_force_ignores_a_record_that_lists_a_users_file(tmp_path):
+    # a tampered record listing the user's notes as its animation must not get them deleted
+    out = tmp_path / "o"
+    assert call("slew", "--modes", "1", "--out", str(out)) == 0
+    p = out / "maneuver.json"
+    doc = json.loads(p.read_text())
+    doc["files"]["animation"] = "notes.txt"
+    p.write_text(json.dumps(doc))
+    (out / "notes.txt").write_text("notes")
+    assert call("slew", "--modes", "1", "--out", str(out), "--force") == 2
+    assert (out / "notes.txt").read_text() == "notes"
+    # every name the command writes is one the check knows
+    from hubbeam.io import OUTPUT_NAMES
+
+    assert {*cli.FIGURES.values(), cli.ANIMATION} <= OUTPUT_NAMES

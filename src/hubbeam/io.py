@@ -61,6 +61,20 @@ SCHEMA = "hubbeam.maneuver"
 SCHEMA_VERSION = 1
 #: Largest ``maneuver.json`` (bytes) read back; a record of 1000 modes is well under 1 MB.
 MAX_JSON_BYTES = 64 * 2**20
+#: Every file name a hubbeam output directory can hold (``slew``/``steer``): a record that
+#: lists any other name is not one of ours, whatever it says.
+OUTPUT_NAMES = frozenset(
+    {
+        "maneuver.json",
+        "trajectory.csv",
+        "beam.toml",
+        "hub.png",
+        "control.png",
+        "tip.png",
+        "shapes.png",
+        "beam.gif",
+    }
+)
 #: Top-level fields every ``maneuver.json`` has.
 RECORD_FIELDS = ("schema", "schema_version", "beam", "modal", "maneuver", "files")
 
@@ -151,14 +165,14 @@ def output_directory(path: str | Path, *, force: bool = False) -> Iterator[Path]
     try:
         yield tmp
         check_output_directory(target, force)
-        old = None
-        with _signals_deferred():
+        with _signals_deferred():  # the swap and the removal of the old output, whole
+            old = None
             if target.exists():
                 old = target.with_name(f".{target.name}.old-{os.getpid()}-{secrets.token_hex(4)}")
                 os.replace(target, old)
             os.replace(tmp, target)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
@@ -288,7 +302,8 @@ def listed_output_files(directory: str | Path) -> set[str] | None:
 
     The directory is an earlier output if its ``maneuver.json`` is a regular file holding a
     JSON object of schema :data:`SCHEMA` and version :data:`SCHEMA_VERSION` with a ``files``
-    block of plain file names. The names returned are ``maneuver.json`` and every name that
+    block of plain file names, each one hubbeam writes (:data:`OUTPUT_NAMES`). The names
+    returned are ``maneuver.json`` and every name that
     block lists (nested mappings such as ``figures`` included).
     """
     record = Path(directory) / "maneuver.json"
@@ -315,8 +330,8 @@ def listed_output_files(directory: str | Path) -> set[str] | None:
         if isinstance(item, dict):
             pending.extend(item.values())
             continue
-        if not isinstance(item, str) or not _plain_name(item):
-            return None
+        if not isinstance(item, str) or not _plain_name(item) or item not in OUTPUT_NAMES:
+            return None  # a name hubbeam never writes: a tampered or foreign record
         names.add(item)
     return names
 
