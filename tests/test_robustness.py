@@ -229,3 +229,29 @@ def test_reported_error_bounds_another_simulation(problem):
     other = simulate(model, m.control, m.x0 - shift, (0.0, T), panels=panels, nodes_per_panel=24)
     measured = np.linalg.norm(other.x_final - (m.x1 - shift)) / m.verification.scale
     assert measured <= m.verification.terminal_error <= rtol
+
+
+def test_baselines_refuse_what_they_cannot_do():
+    from hubbeam import MinimalPolynomial, minimum_energy, shaped_rest_to_rest, spillover
+
+    x0, x1 = MODEL.state(), MODEL.state(theta=1.0)
+    # a 10 ms minimum-energy slew of the lab arm cannot be represented: refused, not a
+    # terminal error of 35 with a negative "energy"
+    with pytest.raises(PrecisionError, match="minimum-energy control reaches only"):
+        minimum_energy(MODEL, x0, x1, 0.0, 0.01)
+    for T in (1e-12, 1e-300):
+        with pytest.raises(ValueError, match="too short"):
+            minimum_energy(MODEL, x0, x1, 0.0, T)
+    with pytest.raises(ValueError, match="subnormal"):
+        minimum_energy(MODEL, x0, 1e-315 * x1, 0.0, 2.0)
+    with pytest.raises(ValueError, match="too short"):
+        shaped_rest_to_rest(MODEL, 1.0, 1e-300)
+    with pytest.raises(ValueError, match="angle must be at most"):
+        shaped_rest_to_rest(MODEL, 1e300, 2.0)
+    for bad in ("mv", None):
+        with pytest.raises(TypeError, match="not a hubbeam plan"):
+            spillover(bad)
+    with pytest.raises(TypeError, match=r"pass MinimalPolynomial\(\)"):
+        steer(MODEL, x0, x1, 0.0, 2.0, trajectory=MinimalPolynomial)
+    with pytest.raises(ValueError, match="booleans"):
+        HubBeam.from_modal([True, 2.0], [0.5, 0.5])

@@ -313,8 +313,11 @@ def test_random_systems_random_data(case):
         # minimum-energy control is enormous for this O(1) data, or the returned control's
         # own float64 evaluation noise could move x(t1) by more than rtol (a plan whose
         # verified error would not bound what another accurate simulation finds).
-        g = minimum_energy(model, x0, x1, t0, t0 + T)
-        extreme = g.peak_control > 1e5 * max(np.linalg.norm(x0), np.linalg.norm(x1))
+        try:
+            g = minimum_energy(model, x0, x1, t0, t0 + T)
+            extreme = g.peak_control > 1e5 * max(np.linalg.norm(x0), np.linalg.norm(x1))
+        except PrecisionError:  # not even the minimum-energy control can be represented
+            extreme = True
         assert extreme or "evaluation noise" in str(exc), str(exc)
         return
     assert m.verification.terminal_error <= 1e-9

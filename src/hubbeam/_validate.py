@@ -91,7 +91,7 @@ def real_array(name: str, value: object) -> np.ndarray:
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be an array of real numbers: {exc}") from None
     kind = raw.dtype.kind
-    if kind == "f" and isinstance(value, (list, tuple)) and _holds_bool(value):
+    if kind in "iuf" and isinstance(value, (list, tuple)) and _holds_bool(value):
         raise ValueError(f"{name} must be real numbers, got booleans")
     if kind == "c":
         raise ValueError(f"{name} must be real numbers, got complex values")
@@ -121,3 +121,40 @@ def _holds_bool(value: list | tuple) -> bool:
         if isinstance(item, (list, tuple)):
             pending.extend(item)
     return False
+
+
+#: Least phase ``(t1 - t0) min(omega)`` [rad] of any plan: below it the control is beyond
+#: any representable size (it grows like its inverse to the power 2N + 2).
+MIN_PHASE = 1e-6
+
+
+def plan_duration(omega: np.ndarray, t0: float, t1: float, name: str = "t1 - t0") -> float:
+    """``t1 - t0``, refused (``ValueError`` naming it) when no plan over it can be formed.
+
+    ``t1 > t0`` is required, the difference must be resolvable in float64, and the slowest
+    mode must turn by at least :data:`MIN_PHASE` radians in it.
+    """
+    if not t1 > t0:
+        raise ValueError(f"t1 must be greater than t0, got t0={t0!r}, t1={t1!r}")
+    T = t1 - t0
+    if T <= 1e-12 * max(abs(t0), abs(t1)):
+        raise ValueError(f"{name} is too small to be resolved in float64")
+    phase = T * float(np.min(omega))
+    if not phase >= MIN_PHASE:
+        raise ValueError(
+            f"{name} = {T:g} s is too short: the slowest mode turns by only {phase:.1e} rad "
+            f"(at least {MIN_PHASE:g} is needed; such a plan would need an acceleration beyond "
+            "any representable value)"
+        )
+    return T
+
+
+def data_scale(scale: float) -> None:
+    """Refuse boundary data whose size float64 cannot steer accurately (``ValueError``)."""
+    if not np.isfinite(scale) or scale > 1e150:
+        raise ValueError("x0 and x1 are too large to be steered in float64 (|x| > 1e150)")
+    if 0.0 < scale < 1e-150:
+        raise ValueError(
+            f"x0 and x1 are too small to be steered in float64 (|x| = {scale:.1e} < 1e-150: "
+            "relative errors would be measured in subnormal numbers); rescale the data"
+        )

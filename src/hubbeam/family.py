@@ -122,6 +122,11 @@ def _require(obj: object, methods: tuple[str, ...], what: str) -> None:
 
 def check_family(family: object) -> None:
     """Raise ``TypeError`` unless ``family`` satisfies :class:`Family` (names what is missing)."""
+    if isinstance(family, type):
+        raise TypeError(
+            f"trajectory must be a family instance, got the class {family.__name__}: "
+            f"pass {family.__name__}()"
+        )
     _require(
         family, _FAMILY_METHODS, "trajectory must be a flat-output family (hubbeam.family.Family)"
     )

@@ -405,8 +405,8 @@ def minimum_energy(
     x1 = val.finite_vector("x1", x1, n)
     t0 = val.real_float("t0", t0)
     t1 = val.real_float("t1", t1)
-    if not t1 > t0:
-        raise ValueError(f"t1 must be greater than t0, got t0={t0}, t1={t1}")
+    val.plan_duration(model.omega, t0, t1)
+    val.data_scale(max(float(np.max(np.abs(x0))), float(np.max(np.abs(x1)))))
     prec = parse_precision(precision)
     rtol = val.real_float("rtol", rtol)
     if not 0.0 < rtol < 1.0:
@@ -453,6 +453,14 @@ def minimum_energy(
             )
         mu, err, used = found
         prec_name = f"arb{used}"
+        if not err <= rtol:  # never a silently inaccurate answer (float64 is the exception)
+            raise PrecisionError(
+                f"the minimum-energy control reaches only {err:.1e} (relative, {prec_name}) "
+                f"against rtol={rtol:.1e}: its float64 coefficients cannot represent it; use a "
+                "longer maneuver or fewer modes",
+                reached=err,
+                requested=rtol,
+            )
     plan_time = time.perf_counter() - start
     omega = np.array(model.omega, dtype=float)
     omega.setflags(write=False)

@@ -368,6 +368,9 @@ def shaped_rest_to_rest(
         raise ValueError(f"model must be a hubbeam.HubBeam, got {type(model).__name__}")
     theta = val.real_float("angle", angle)
     D = val.positive_float("duration", duration)
+    val.plan_duration(model.omega, 0.0, D, "duration")
+    if not abs(theta) <= 1e150:
+        raise ValueError(f"angle must be at most 1e150 rad in size, got {angle!r}")
     t0 = val.real_float("t0", t0)
     if profile not in PROFILES:
         raise ValueError(f"profile must be one of {PROFILES}, got {profile!r}")

@@ -85,6 +85,9 @@ def spillover(maneuver, truth_modes: int | None = None) -> Spillover:
     ValueError
         If the model has no beam (modal data only) or ``truth_modes <= N``.
     """
+    from .plan import check_plan
+
+    check_plan(maneuver)
     model = maneuver.model
     if model.beam is None:
         raise ValueError("spillover needs a model built from a Beam (the truth model's modes)")

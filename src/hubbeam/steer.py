@@ -39,9 +39,8 @@ __all__ = [
 
 #: Largest working precision (bits) tried by ``precision="auto"`` (hubbeam.policy).
 MAX_BITS = POLICY_MAX_BITS
-#: Least phase ``(t1 - t0) min(omega)`` [rad] of a plan: below it the control is beyond any
-#: representable size (it grows like its inverse to the power 2N + 2).
-MIN_PHASE = 1e-6
+#: Least phase ``(t1 - t0) min(omega)`` [rad] of a plan (hubbeam._validate).
+MIN_PHASE = val.MIN_PHASE
 #: Default planning budget [s] of :func:`steer` (``budget=``) and ``hubbeam --max-seconds``.
 DEFAULT_BUDGET = 600.0
 #: Measured planning time of a rest-to-rest plan of 100 modes on a 2-core machine [s], and
@@ -462,16 +461,7 @@ def steer(
     xb.setflags(write=False)
     ta = val.real_float("t0", t0)
     tb = val.real_float("t1", t1)
-    if not tb > ta:
-        raise ValueError(f"t1 must be greater than t0, got t0={t0!r}, t1={t1!r}")
-    if (tb - ta) <= 1e-12 * max(abs(ta), abs(tb)):
-        raise ValueError("t1 - t0 is too small to be resolved in float64")
-    if not (tb - ta) * float(np.min(model.omega)) >= MIN_PHASE:
-        raise ValueError(
-            f"t1 - t0 = {tb - ta:g} s is too short: the slowest mode turns by only "
-            f"{(tb - ta) * float(np.min(model.omega)):.1e} rad (at least {MIN_PHASE:g} is "
-            "needed; such a plan would need an acceleration beyond any representable value)"
-        )
+    val.plan_duration(model.omega, ta, tb)
     rtol = _check_rtol(rtol)
     _check_budget(budget, model.n_modes)
     # (2.1) does not see the absolute angle: plan and verify from theta(t0) = 0, so that
@@ -486,13 +476,7 @@ def steer(
     family = prepare(family, model, problem)
     degree = family.degree(problem.n_modes)
     scale = max(_norm(pa), _norm(pb))
-    if not np.isfinite(scale) or scale > 1e150:
-        raise ValueError("x0 and x1 are too large to be steered in float64 (|x| > 1e150)")
-    if 0.0 < scale < 1e-150:
-        raise ValueError(
-            f"x0 and x1 are too small to be steered in float64 (|x| = {scale:.1e} < 1e-150: "
-            "relative errors would be measured in subnormal numbers); rescale the data"
-        )
+    val.data_scale(scale)
     scale = max(scale, np.finfo(float).tiny)
 
     attempts: list[tuple[str, float]] = []
