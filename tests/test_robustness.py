@@ -255,3 +255,23 @@ def test_baselines_refuse_what_they_cannot_do():
         steer(MODEL, x0, x1, 0.0, 2.0, trajectory=MinimalPolynomial)
     with pytest.raises(ValueError, match="booleans"):
         HubBeam.from_modal([True, 2.0], [0.5, 0.5])
+
+
+def test_unreachable_limits_and_endless_slews_are_refused_at_once(tmp_path):
+    from hubbeam import fastest_slew
+    from hubbeam.limits import rigid_lower_bound
+
+    # the rigid body's bang-bang time is a true lower bound: J phi'' = tau for the mean angle
+    J = MODEL.rigid_inertia + MODEL.rho * float((MODEL.b**2).sum())
+    assert J == pytest.approx(lab_arm().total_inertia, rel=1e-12)
+    assert rigid_lower_bound(MODEL, 1.0, {"torque": 1.0}) == pytest.approx(2 * np.sqrt(J))
+    with pytest.raises(ValueError, match=r"no slew .* can meet max_torque=1e-300: even the rigid"):
+        fastest_slew(MODEL, 1.0, max_torque=1e-300)
+    with pytest.raises(ValueError, match="predicted to take"):
+        fastest_slew(MODEL, 1.0, max_torque=1e-6, budget=0.01)
+    with pytest.raises(ValueError, match=r"over 1e\+07 s is predicted"):
+        steer(MODEL, MODEL.state(), MODEL.state(1.0), 0.0, 1e7)
+    for args in (("--max-torque", "1e-6"), ("--time", "1e6")):
+        proc = run("slew", *args, "--out", str(tmp_path / "o"), cwd=tmp_path)
+        assert proc.returncode == 2 and "--max-seconds" in proc.stderr, proc.stderr
+        assert "Traceback" not in proc.stderr

@@ -223,6 +223,36 @@ def _band(args: argparse.Namespace) -> float:
     return 0.0 if not getattr(args, "robust", None) else args.robust / 100.0
 
 
+#: Seconds of one truth-model simulation per unit of ``M omega_M T`` (measured: 72 s for
+#: the 60-mode lab arm over 300 s, 2e-8; twice that as the margin).
+TRUTH_SECONDS_PER_CYCLE = 4e-8
+
+
+def _check_run_budget(model: HubBeam, duration: float, args: argparse.Namespace) -> None:
+    """Refuse (exit 2) a run whose plan and truth-model checks would exceed --max-seconds.
+
+    Besides the plan, a run simulates the spillover truth model (and, with ``--robust``, the
+    band) over the whole duration; their cost grows with the duration times the truth's
+    fastest frequency (:func:`hubbeam.steer.predicted_plan_seconds`).
+    """
+    from .steer import predicted_plan_seconds
+
+    if model.beam is None or not duration > 0 or not math.isfinite(duration):
+        return
+    truth = spillover_truth_modes(model.n_modes)
+    w_truth = float(HubBeam(model.beam, truth).omega[-1])
+    checks = 1 + (SENSITIVITY_POINTS / 8 if _band(args) > 0 else 0)
+    plan = predicted_plan_seconds(model.n_modes, float(model.omega.max()), duration)
+    cost = plan + checks * TRUTH_SECONDS_PER_CYCLE * truth * w_truth * duration
+    if cost > args.max_seconds:
+        raise UsageError(
+            f"a {duration:.4g} s maneuver with {model.n_modes} modes is predicted to take about "
+            f"{cost:.0f} s to plan and check on the {truth}-mode truth model (the simulations "
+            "grow with the duration times the fastest truth frequency), more than "
+            f"--max-seconds {args.max_seconds:g}: shorten the maneuver, or raise --max-seconds"
+        )
+
+
 def _family(args: argparse.Namespace) -> Any:
     """The flat-output family the options ask for."""
     if args.trajectory != "optimal":
@@ -558,7 +588,10 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
         raise UsageError("give either --time or limits (--max-torque/--max-moment/--max-tip)")
     angle = math.radians(args.angle)
     if limits:
-        from .limits import fastest_slew
+        from .limits import fastest_slew, rigid_lower_bound
+
+        torque = {"torque": limits["max_torque"]} if "max_torque" in limits else {}
+        _check_run_budget(model, max(rigid_lower_bound(model, angle, torque), 1e-3), args)
 
         label = f"searching the fastest slew within the limits ({args.modes} modes)"
         plan = functools.partial(fastest_slew, **limits, **_plan_options(args))
@@ -566,6 +599,7 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
         args.time = maneuver.duration
     else:
         args.time = 2.0 if args.time is None else args.time
+        _check_run_budget(model, args.time, args)
         label = f"planning and verifying ({args.modes} modes)"
         plan = functools.partial(rest_to_rest, **_plan_options(args))
         maneuver = progress.run(0.05, label, plan, model, angle, args.time)

@@ -21,9 +21,9 @@ from __future__ import annotations
 from . import _validate as val
 from .errors import PrecisionError
 from .model import HubBeam
-from .steer import Maneuver, rest_to_rest
+from .steer import DEFAULT_BUDGET, Maneuver, predicted_plan_seconds, rest_to_rest
 
-__all__ = ["fastest_slew", "peaks"]
+__all__ = ["fastest_slew", "peaks", "rigid_lower_bound"]
 
 
 _PEAKS = {
@@ -40,6 +40,46 @@ def peaks(
     """The limited quantities of a plan: peak torque, root moment and tip deflection (and,
     when asked for, ``"acceleration"``: the peak ``|v|``)."""
     return {k: getattr(maneuver, _PEAKS[k][1]) for k in which}
+
+
+def rigid_lower_bound(model: HubBeam, angle: float, limits: dict[str, float]) -> float:
+    """The least duration any rest-to-rest slew by ``angle`` within ``limits`` can take [s].
+
+    The mean angle ``phi = theta - (rho / J) sum_j b_j q_j``, ``J = J_r + rho sum_j b_j^2``
+    (``J_r`` the model's rigid inertia), obeys ``J phi'' = tau`` exactly and goes from rest
+    to rest by ``angle``; with ``|tau| <= tau_max`` the bang-bang time
+    ``2 sqrt(J |angle| / tau_max)`` is a lower bound. A limit ``|v| <= a`` on the hub itself
+    gives ``2 sqrt(|angle| / a)``. (No closed bound is used for the beam's own limits.)
+    """
+    bound = 0.0
+    if "acceleration" in limits:
+        bound = max(bound, 2.0 * (abs(angle) / limits["acceleration"]) ** 0.5)
+    if "torque" in limits and model.rigid_inertia is not None:
+        J = model.rigid_inertia + model.rho * float((model.b**2).sum())
+        bound = max(bound, 2.0 * (J * abs(angle) / limits["torque"]) ** 0.5)
+    return bound
+
+
+def _refuse_unreachable(model, angle, limits, t_max, budget) -> None:
+    """Refuse at once limits that no slew up to ``t_max`` (or within the budget) can meet."""
+    bound = rigid_lower_bound(model, angle, limits)
+    names = ", ".join(
+        f"max_{k}={v:g}" for k, v in limits.items() if k in ("torque", "acceleration")
+    )
+    if bound > t_max:
+        raise ValueError(
+            f"no slew of {angle:g} rad within max_duration={t_max:g} s can meet {names}: even "
+            f"the rigid body needs {bound:.4g} s (bang-bang)"
+        )
+    if budget is not None and bound > 0.0:
+        cost = predicted_plan_seconds(model.n_modes, float(model.omega.max()), bound)
+        if cost > float(budget):
+            raise ValueError(
+                f"{names}: the slew needs at least {bound:.4g} s (the rigid body's bang-bang "
+                f"time), which is predicted to take about {cost:.0f} s to plan and verify, more "
+                f"than budget={float(budget):g} s: raise the limit, or the budget "
+                "(budget=None, or hubbeam --max-seconds)"
+            )
 
 
 def fastest_slew(
@@ -112,6 +152,7 @@ def fastest_slew(
     if not tol < 1.0:
         raise ValueError(f"duration_tol must lie in (0, 1), got {duration_tol!r}")
     t_max = val.positive_float("max_duration", max_duration)
+    _refuse_unreachable(model, a, limits, t_max, kwargs.get("budget", DEFAULT_BUDGET))
     from .optimal import Optimal
 
     if isinstance(kwargs.get("trajectory"), Optimal):

@@ -46,6 +46,9 @@ DEFAULT_BUDGET = 600.0
 #: Measured planning time of a rest-to-rest plan of 100 modes on a 2-core machine [s], and
 #: the growth exponent of the plan time with N (32 s at N = 100, 219 s at N = 200).
 _COST_AT_100, _COST_EXPONENT = 32.0, 2.8
+#: Seconds of verification per unit of ``N omega_max (t1 - t0)`` (the simulator's panels
+#: follow the fastest mode; measured 2.6e-7 s for 3 modes over 1e4 s).
+_COST_PER_CYCLE = 3e-7
 #: Above this many modes ``"auto"`` goes straight to multiprecision (measured: the float64
 #: Bernstein route stays below 1e-9 only up to about this size; see benchmarks/).
 FLOAT64_MAX_MODES = 60
@@ -354,26 +357,32 @@ def _simulate_other_nodes(model, control, x0, t0, t1, panels: int):
     )
 
 
-def predicted_plan_seconds(n_modes: int) -> float:
-    """A rough prediction of the time :func:`steer` needs for ``n_modes`` modes [s].
+def predicted_plan_seconds(n_modes: int, omega_max: float = 0.0, duration: float = 0.0) -> float:
+    """A rough prediction of the time :func:`steer` needs [s].
 
-    ``32 s (N / 100)^2.8``, fitted to measurements of rest-to-rest plans on a 2-core machine
-    (N = 100: 32 s, N = 200: 219 s); a vibrating start costs more, a fast machine less. It
-    exists to refuse, before any work, a request that would run for hours.
+    ``32 s (N / 100)^2.8`` for the plan, fitted to rest-to-rest plans on a 2-core machine
+    (N = 100: 32 s, N = 200: 219 s), plus ``3e-7 s N omega_max T`` for its verification,
+    whose panels follow the fastest mode over the duration ``T`` (a 1e6 s slew of the lab
+    arm would take hours). A vibrating start costs more, a fast machine less. It exists to
+    refuse, before any work, a request that would run for hours.
     """
-    return _COST_AT_100 * (max(int(n_modes), 1) / 100.0) ** _COST_EXPONENT
+    n = max(int(n_modes), 1)
+    cycles = n * max(float(omega_max), 0.0) * max(float(duration), 0.0)
+    return _COST_AT_100 * (n / 100.0) ** _COST_EXPONENT + _COST_PER_CYCLE * cycles
 
 
-def _check_budget(budget: object, n_modes: int) -> None:
+def _check_budget(budget: object, model: HubBeam, duration: float) -> None:
     if budget is None:
         return
     b = val.positive_float("budget", budget)
-    cost = predicted_plan_seconds(n_modes)
+    n, w = model.n_modes, float(np.max(model.omega))
+    cost = predicted_plan_seconds(n, w, duration)
     if cost > b:
         raise ValueError(
-            f"planning {n_modes} modes is predicted to take about {cost:.0f} s (the time grows "
-            f"like N^{_COST_EXPONENT:g}: about {_COST_AT_100:g} s at N = 100 on a 2-core "
-            f"machine), more than budget={b:g} s: use fewer modes, or raise the budget "
+            f"planning {n} modes over {duration:g} s is predicted to take about {cost:.0f} s "
+            f"(about {_COST_AT_100:g} s at N = 100, growing like N^{_COST_EXPONENT:g}, plus the "
+            "verification, which grows with the duration times the fastest frequency), more "
+            f"than budget={b:g} s: use fewer modes or a shorter maneuver, or raise the budget "
             "(budget=None, or hubbeam --max-seconds) to run it anyway"
         )
 
@@ -463,7 +472,7 @@ def steer(
     tb = val.real_float("t1", t1)
     val.plan_duration(model.omega, ta, tb)
     rtol = _check_rtol(rtol)
-    _check_budget(budget, model.n_modes)
+    _check_budget(budget, model, tb - ta)
     # (2.1) does not see the absolute angle: plan and verify from theta(t0) = 0, so that
     # neither the arithmetic nor the tolerance depends on how far the hub has turned before.
     pa, pb = xa.copy(), xb.copy()
