@@ -691,3 +691,28 @@ def test_force_ignores_a_record_that_lists_a_users_file(tmp_path):
     from hubbeam.io import OUTPUT_NAMES
 
     assert {*cli.FIGURES.values(), cli.ANIMATION} <= OUTPUT_NAMES
+
+
+@pytest.mark.parametrize("delay", [0.15, 0.3, 0.5])
+def test_early_ctrl_c_is_quiet(tmp_path, delay):
+    # a signal while numpy and the CLI are still being imported: one line, exit 130, no
+    # traceback (the entry point installs its handlers before any heavy import)
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hubbeam", "slew", "--modes", "2", "--out", "o"],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:  # pragma: no cover - a fast machine had finished
+        return
+    # 130, or death by the signal itself (-2): a shell reports both as 130; the point is
+    # one line and no traceback (CPython re-raises SIGINT at exit in some interleavings)
+    assert proc.returncode in (130, -signal.SIGINT), err
+    assert "Traceback" not in err and err.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == []

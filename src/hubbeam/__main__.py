@@ -1,5 +1,5 @@
 """``python -m hubbeam``: the command line."""
 
-from .cli import main
+from ._entry import main
 
-raise SystemExit(main())
+main()

@@ -181,7 +181,12 @@ def _number(data: Mapping[str, object], key: str, source: str) -> float:
     value = data[key]
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise BeamFileError(f"{source}: '{key}' must be a number [{_UNITS[key]}], got {value!r}")
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:
+        raise BeamFileError(
+            f"{source}: '{key}' = {str(value)[:20]}... is beyond float64's range [{_UNITS[key]}]"
+        ) from None
     if not math.isfinite(x):
         raise BeamFileError(f"{source}: '{key}' must be finite, got {value!r}")
     if key in _POSITIVE and x <= 0.0:
