@@ -716,3 +716,10 @@ def test_early_ctrl_c_is_quiet(tmp_path, delay):
     assert proc.returncode in (130, -signal.SIGINT), err
     assert "Traceback" not in err and err.count("\n") == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_empty_out_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert call("slew", "--modes", "1", "--out", "") == 2
+    assert "--out must name a directory" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

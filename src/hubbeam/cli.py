@@ -568,6 +568,8 @@ def _beam(path: str | None) -> Beam:
 
 
 def _out_dir(args: argparse.Namespace, beam: Beam, suffix: str = "") -> Path:
+    if args.out is not None and not args.out.strip():
+        raise UsageError("--out must name a directory, got an empty string")
     return Path(args.out) if args.out else Path("hubbeam-out") / f"{beam.name}{suffix}"
 
 
