@@ -47,7 +47,13 @@ from . import bernstein as bz
 from . import flat
 from .model import HubBeam
 from .precision import Float64Backend
-from .trajectory import Problem, _chat, _mode_weights, _series
+from .trajectory import (
+    Problem,
+    _mode_weights,
+    blend_control,
+    blend_flat_output,
+    blend_state,
+)
 
 __all__ = [
     "LIMITS",
@@ -389,25 +395,16 @@ class OptimalPlan:
         return sc, sr, s_modal, active
 
     def control(self, be, problem: Problem):
-        sc, sr, s, active = self._parts(be, problem)
-        if be.name == "float64":
-            gs = flat.modal_controls_float64(be, problem.omega, problem.b, problem.T, active, s)
-            modal = {j: [g] for j, g in zip(active, gs, strict=True)}
-        else:
-            modal = {j: [flat.modal_control(be, sc, j, s)] for j in active}
-        return _series(be, problem, [flat.rigid_control(be, sc, sr)], modal)
+        """The control of the chosen member, in backend ``be`` (as the free-motion blend)."""
+        return blend_control(be, problem, self._parts(be, problem))
 
     def state(self, be, problem: Problem):
-        sc, sr, s, active = self._parts(be, problem)
-        modal = {j: flat.modal_state(be, sc, j, s) for j in active}
-        return _series(be, problem, flat.rigid_state(be, sc, sr), modal), True
+        """The planned state minus the free motion from ``x0`` (flag True)."""
+        return blend_state(be, problem, self._parts(be, problem))
 
     def flat_output(self, be, problem: Problem, derivative: int):
-        sc, sr, s, active = self._parts(be, problem)
-        chat = np.array([complex(be.to_float(c)) for c in _chat(be, sc)])
-        rigid = [flat.rigid_flat(be, sc, sr, derivative)]
-        modal = {j: [flat.modal_flat(be, sc, j, s, derivative) * chat[j]] for j in active}
-        return _series(be, problem, rigid, modal), True
+        """``Y - Y_a`` or its derivative (flag True: add ``Y_a``)."""
+        return blend_flat_output(be, problem, self._parts(be, problem), derivative)
 
     @cached_property
     def report(self) -> OptimalReport:

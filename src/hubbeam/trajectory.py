@@ -354,27 +354,42 @@ class FreeMotionBlend:
 
     def control(self, be, problem: Problem) -> ModalSeries:
         """``v = P(D)[s (Y_b - Y_a)]``, per mode with the shifted operators."""
-        sc, sr, s, active = self._parts(be, problem)
-        if be.name == "float64":
-            gs = flat.modal_controls_float64(be, problem.omega, problem.b, problem.T, active, s)
-            modal = {j: [g] for j, g in zip(active, gs, strict=True)}
-        else:
-            modal = {j: [flat.modal_control(be, sc, j, s)] for j in active}
-        return _series(be, problem, [flat.rigid_control(be, sc, sr)], modal)
+        return blend_control(be, problem, self._parts(be, problem))
 
     def state(self, be, problem: Problem) -> tuple[ModalSeries, bool]:
         """The planned state minus the free motion from ``x0`` (flag True)."""
-        sc, sr, s, active = self._parts(be, problem)
-        modal = {j: flat.modal_state(be, sc, j, s) for j in active}
-        return _series(be, problem, flat.rigid_state(be, sc, sr), modal), True
+        return blend_state(be, problem, self._parts(be, problem))
 
     def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
         """``Y - Y_a`` or its derivative (flag True: add ``Y_a``)."""
-        sc, sr, s, active = self._parts(be, problem)
-        chat = np.array([complex(be.to_float(c)) for c in _chat(be, sc)])
-        rigid = [flat.rigid_flat(be, sc, sr, derivative)]
-        modal = {j: [flat.modal_flat(be, sc, j, s, derivative) * chat[j]] for j in active}
-        return _series(be, problem, rigid, modal), True
+        return blend_flat_output(be, problem, self._parts(be, problem), derivative)
+
+
+def blend_control(be, problem: Problem, parts) -> ModalSeries:
+    """The control of a blend from its ``(scalars, rigid part, modal s, active modes)``."""
+    sc, sr, s, active = parts
+    if be.name == "float64":
+        gs = flat.modal_controls_float64(be, problem.omega, problem.b, problem.T, active, s)
+        modal = {j: [g] for j, g in zip(active, gs, strict=True)}
+    else:
+        modal = {j: [flat.modal_control(be, sc, j, s)] for j in active}
+    return _series(be, problem, [flat.rigid_control(be, sc, sr)], modal)
+
+
+def blend_state(be, problem: Problem, parts) -> tuple[ModalSeries, bool]:
+    """The planned state of a blend minus the free motion from ``x0`` (flag True)."""
+    sc, sr, s, active = parts
+    modal = {j: flat.modal_state(be, sc, j, s) for j in active}
+    return _series(be, problem, flat.rigid_state(be, sc, sr), modal), True
+
+
+def blend_flat_output(be, problem: Problem, parts, derivative: int) -> tuple[ModalSeries, bool]:
+    """``Y - Y_a`` of a blend or its derivative (flag True: add ``Y_a``)."""
+    sc, sr, s, active = parts
+    chat = np.array([complex(be.to_float(c)) for c in _chat(be, sc)])
+    rigid = [flat.rigid_flat(be, sc, sr, derivative)]
+    modal = {j: [flat.modal_flat(be, sc, j, s, derivative) * chat[j]] for j in active}
+    return _series(be, problem, rigid, modal), True
 
 
 def family_from_name(name: str):
