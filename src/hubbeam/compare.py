@@ -336,18 +336,6 @@ class _Plan:
     plan: object = None  # the planner's own result (a hubbeam.plan.Plan)
 
 
-def _zero_outside(f, t0: float, t1: float):
-    def v(t):
-        tt = np.asarray(t, dtype=float)
-        out = np.zeros(tt.shape)
-        inside = (tt >= t0) & (tt <= t1)
-        if np.any(inside):
-            out[inside] = np.asarray(f(tt[inside]), dtype=float)
-        return out
-
-    return v
-
-
 #: The optimal row: least peak acceleration with a residual below this [J] over +-10%.
 OPTIMAL_MAX_RESIDUAL = 1e-10
 
@@ -381,7 +369,7 @@ def _plan_hubbeam(
     m = rest_to_rest(model, angle, duration, t0=t0, trajectory=family)
     fam = getattr(m.trajectory, "name", type(m.trajectory).__name__)
     return _Plan(
-        control=_zero_outside(m.control, m.t0, m.t1),
+        control=m.control,  # 0 outside [t0, t1], like every plan
         t0=m.t0,
         t1=m.t1,
         plan_time=m.plan_time,

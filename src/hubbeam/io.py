@@ -528,7 +528,9 @@ def _modal_document(model: HubBeam) -> dict[str, Any]:
 
 def spillover_truth_modes(n_modes: int) -> int:
     """Modes of the truth model used for the spillover report: ``max(60, N + 20)``."""
-    return max(60, n_modes + 20)
+    from .spillover import default_truth_modes
+
+    return default_truth_modes(n_modes)
 
 
 def spillover_document(spill: Any) -> dict[str, Any] | None:

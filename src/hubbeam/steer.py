@@ -39,8 +39,6 @@ __all__ = [
 
 #: Largest working precision (bits) tried by ``precision="auto"`` (hubbeam.policy).
 MAX_BITS = POLICY_MAX_BITS
-#: Least phase ``(t1 - t0) min(omega)`` [rad] of a plan (hubbeam._validate).
-MIN_PHASE = val.MIN_PHASE
 #: Default planning budget [s] of :func:`steer` (``budget=``) and ``hubbeam --max-seconds``.
 DEFAULT_BUDGET = 600.0
 #: Measured planning time of a rest-to-rest plan of 100 modes on a 2-core machine [s], and
