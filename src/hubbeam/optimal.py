@@ -542,8 +542,11 @@ def _fourier(a: np.ndarray, P: np.ndarray) -> np.ndarray:
             out[sel] = ph @ vals
     big_idx = np.flatnonzero(big)
     if big_idx.size:
-        # terms fall by at least 3x each (|a| > 6K, |Delta^k| <= 2^k max|P|): 40 suffice
-        kmax = min(K + 1, 40)
+        ab = a[big_idx]
+        # the k-th term is at most (2K/|a|)^k of the first (|Delta^k| <= 2^k max|P|), and
+        # 2K/|a| < 1/3: stop when that falls below 2^-60
+        ratio = 2.0 * K / float(np.min(np.abs(ab)))
+        kmax = min(K + 1, max(1, math.ceil(60.0 * math.log(2.0) / -math.log(ratio))))
         d = np.array(P, dtype=complex)
         d0 = np.empty((kmax, P.shape[0]), dtype=complex)
         d1 = np.empty_like(d0)
@@ -551,12 +554,12 @@ def _fourier(a: np.ndarray, P: np.ndarray) -> np.ndarray:
             d0[k] = d[:, 0]
             d1[k] = d[:, -1]
             d = d[:, 1:] - d[:, :-1]
-        ab = a[big_idx]
-        f = np.empty((ab.size, kmax), dtype=complex)
-        f[:, 0] = 1.0 / (1j * ab)
+        inv = 1.0 / (1j * ab)
+        f = np.empty((kmax, ab.size), dtype=complex)  # rows contiguous
+        f[0] = inv
         for k in range(kmax - 1):
-            f[:, k + 1] = f[:, k] * (-(K - k) / (1j * ab))
-        out[big_idx] = np.exp(1j * ab)[:, None] * (f @ d1) - f @ d0
+            f[k + 1] = f[k] * inv * (-(K - k))
+        out[big_idx] = np.exp(1j * ab)[:, None] * (f.T @ d1) - f.T @ d0
     return out
 
 
@@ -704,10 +707,14 @@ def _fine_band(opt: Optimal, truth: HubBeam, T: float, K: int) -> np.ndarray:
     return np.linspace(-r, r, min(max(101, need, opt.band_points), 2001))
 
 
-def _initial_band(opt: Optimal) -> np.ndarray:
+def _initial_band(opt: Optimal, maps=None) -> np.ndarray:
+    """``band_points`` uniform errors, or 1 in :data:`BAND_START` of the fine band if more."""
     if not opt.robust:
         return np.zeros(1)
-    return np.linspace(-opt.robust, opt.robust, opt.band_points)
+    n = opt.band_points
+    if maps is not None:
+        n = max(n, math.ceil(maps.fine_band.size / BAND_START))
+    return np.linspace(-opt.robust, opt.robust, n)
 
 
 def _build_maps(opt: Optimal, model: HubBeam, problem: Problem, grid_factor: int = 1) -> _Maps:
@@ -736,16 +743,21 @@ def _build_maps(opt: Optimal, model: HubBeam, problem: Problem, grid_factor: int
     extra = np.arange(n, M)
     dyn = extra[truth.omega[extra] <= w_cut]
     qs = extra[truth.omega[extra] > w_cut]
-    w_res = max(w_model, float(np.max(truth.omega[dyn], initial=0.0)))
-    base_grid = opt.grid or max(128, K)
-    G = int(max(base_grid * grid_factor, math.ceil(w_res * T / 4.0)))
-    G = min(G, 200_000)
-    # uniform points (for the oscillating parts) and Chebyshev points (a polynomial of
-    # degree K exceeds its maximum on 2K Chebyshev extrema by at most 1/cos(pi/4))
+    # the fastest oscillation on the grid: the model's modes in a general control, the
+    # resolved truth modes in the state (a rest-to-rest v is a polynomial)
+    w_dyn = float(np.max(truth.omega[dyn], initial=0.0)) if state_needed else 0.0
+    w_res = max(w_model, w_dyn)
+    # Chebyshev points (a polynomial of degree K exceeds its maximum on 2K Chebyshev
+    # extrema by at most 1/cos(pi/4)) and, for oscillating parts, uniform points
     n_c = 2 * K * grid_factor
-    tau = np.concatenate(
-        [np.linspace(0.0, 1.0, G + 1), 0.5 * (1.0 - np.cos(np.pi * np.arange(n_c + 1) / n_c))]
-    )
+    cheb = 0.5 * (1.0 - np.cos(np.pi * np.arange(n_c + 1) / n_c))
+    if general or state_needed or opt.grid:
+        base_grid = opt.grid or max(128, K)
+        G = int(max(base_grid * grid_factor, math.ceil(w_res * T / 4.0)))
+        G = min(G, 200_000)
+        tau = np.concatenate([np.linspace(0.0, 1.0, G + 1), cheb])
+    else:
+        tau = cheb
     tau = np.unique(np.round(tau, 15))
     edges = problem.t0 + T * tau
     edges[-1] = problem.t1
@@ -922,23 +934,14 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
     ``cap``: bound on the residual vector ``|z(t1) - z1|`` (``sqrt(2 E / rho)``) or ``None``.
     Returns ``(c, value)`` with ``value`` in the objective's units (the residual objective:
     the worst ``|z(t1) - z1|``).
+
+    Each band error's residual rows are compressed to the few directions that matter
+    (:func:`_compressed`) and enter through an auxiliary vector (measured on the lab arm,
+    N = 4 and 10: half the interior-point iterations of the direct cone).
     """
     import cvxpy as cp
 
     r = Q.shape[1]
-    d = cp.Variable(r)
-    value_of = None
-    # a trust region far outside any useful plan (|v| ~ 1e3 v_scale) keeps degenerate
-    # programs (a residual driven to zero) bounded
-    cons = [cp.norm(d, 2) <= 1e3]
-    exprs = {}
-    for name, (q0, A) in maps.outputs.items():
-        sc = maps.scales[name]
-        exprs[name] = (q0 / sc, (A @ Q) / sc, sc)
-    if objective != "minmax":
-        for name, bound in limits.items():
-            q0, AQ, sc = exprs[name]
-            cons.append(cp.abs(q0 + AQ @ d) <= bound / sc)
     cones = None
     if cap is not None or objective == "residual":
         z = maps.residual_rows(band)  # (n_e, M, rows)
@@ -949,41 +952,55 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
         AQ = np.einsum("emr,rk->emk", zq[:, :, 1:], Q) / unit
         # rows that cannot reach 1e-6 of the bound for any plausible |d| are left out
         size = np.abs(b0) + 100.0 * np.linalg.norm(AQ, axis=2)
-        cones = [(b0[i, size[i] > 1e-6], AQ[i, size[i] > 1e-6]) for i in range(band.size)]
+        tol = COMPRESS_TOL if cap is not None else None  # a least residual needs all rows
+        rows = enumerate(size > 1e-6)
+        cones = [_compressed(b0[i, keep], AQ[i, keep], tol) for i, keep in rows]
+        cones = [(b, A) for b, A in cones if b.size]
+    delta = cp.Variable(r)
+    value_of = None
+    cons = [cp.norm(delta, 2) <= TRUST_RADIUS] if TRUST_RADIUS else []
+    exprs = {}
+    for name, (q0, A) in maps.outputs.items():
+        sc = maps.scales[name]
+        AQ_out = (A @ Q) / sc
+        exprs[name] = (q0 / sc, AQ_out, sc)
+    if objective != "minmax":
+        for name, bound in limits.items():
+            q0, AQo, sc = exprs[name]
+            cons.extend(_two_sided(q0 + AQo @ delta, bound / sc))
     if cap is not None:
         for b, A in cones:
-            if b.size:
-                cons.append(cp.norm(b + A @ d, 2) <= 1.0)
+            cons.extend(_cone(cp, b, A, delta, 1.0))
     v0, Av = maps.v_quad
     vs = maps.scales["acceleration"]
     span = maps.grid_t[-1] - maps.grid_t[0]
+    wq = np.sqrt(maps.quad_w) / (vs * math.sqrt(span))
+    wAvQ = (wq[:, None] * Av) @ Q
+    energy = cp.sum_squares(wq * v0 + wAvQ @ delta)
     if objective == "energy":
-        wq = np.sqrt(maps.quad_w) / (vs * math.sqrt(span))
-        goal = cp.sum_squares(wq * v0 + ((wq[:, None] * Av) @ Q) @ d)
+        goal = energy
         unit_goal = vs**2 * span
     elif objective == "residual":
         u = cp.Variable()
         for b, A in cones:
-            if b.size:
-                cons.append(cp.norm(b + A @ d, 2) <= u)
+            cons.extend(_cone(cp, b, A, delta, u))
         goal = u
         unit_goal = unit
     elif objective == "minmax":  # the largest peak relative to its limit
         tvar = cp.Variable()
         for name, bound in limits.items():
-            q0, AQ, sc = exprs[name]
-            cons.append(cp.abs(q0 + AQ @ d) * (sc / bound) <= tvar)
+            q0, AQo, sc = exprs[name]
+            cons.extend(_two_sided((q0 + AQo @ delta) * (sc / bound), tvar))
         goal = tvar
         unit_goal = 1.0
     else:
         name = "acceleration" if objective == "peak" else objective
-        q0, AQ, sc = exprs[name]
+        q0, AQo, sc = exprs[name]
         tvar = cp.Variable()
-        cons.append(cp.abs(q0 + AQ @ d) <= tvar)
+        cons.extend(_two_sided(q0 + AQo @ delta, tvar))
         # a least-peak program has many optima (the peak is attained at a few instants);
         # a tiny share of int v^2 picks the smoothest of them (less spillover, unique)
-        wq = np.sqrt(maps.quad_w) / (vs * math.sqrt(span))
-        goal = tvar + TIE_BREAK * cp.sum_squares(wq * v0 + ((wq[:, None] * Av) @ Q) @ d)
+        goal = tvar + TIE_BREAK * energy
         unit_goal = sc
         value_of = tvar
     prob = cp.Problem(cp.Minimize(goal), cons)
@@ -995,16 +1012,59 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
             prob.solve(solver=cp.CLARABEL, **_SOLVER_OPTIONS)
     except cp.error.SolverError:
         return None
-    if prob.status not in _SOLVER_OK or d.value is None:
+    if prob.status not in _SOLVER_OK or delta.value is None:
         return None
     value = float(prob.value if value_of is None else value_of.value)
-    return Q @ d.value, value * unit_goal
+    return Q @ delta.value, value * unit_goal
 
 
-def _exchange(opt, maps, Q, limits, objective, cap, pts):
-    """Solve, adding band errors where the fine band exceeds the bound (at most 8 rounds)."""
-    rho = maps.truth.rho
+#: Bound on ``|d|`` in the program (the free directions are normalized so that
+#: ``int (v - v_ref)^2 = |d|^2 v_scale^2 T``): far outside any useful plan, it keeps
+#: degenerate programs (a residual driven to zero) bounded.
+TRUST_RADIUS = 1e3
+#: The part of a band error's residual map dropped by :func:`_compressed`, in units of the
+#: bound, per unit of ``|(1, d)|``: at most ``COMPRESS_TOL (1 + TRUST_RADIUS)`` = 1e-3 of the
+#: bound, well inside :data:`RESIDUAL_MARGIN`; every member is then checked on the full map.
+COMPRESS_TOL = 1e-6
+
+
+def _compressed(b: np.ndarray, A: np.ndarray, tol: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """``(b', A')`` with ``|b' + A' d| <= |b + A d| <= |b' + A' d| + tol |(1, d)|``.
+
+    ``S V^T`` of the SVD of ``[b A]`` (an orthogonal change of rows), without the trailing
+    directions whose singular values have a root sum of squares below ``tol`` (measured on
+    the lab arm with :data:`COMPRESS_TOL`: 120 rows become 6-15); ``tol=None``: only those
+    below 1e-13 of the largest.
+    """
+    if not b.size:
+        return b, A
+    _, sv, vt = np.linalg.svd(np.column_stack([b, A]), full_matrices=False)
+    tail = np.sqrt(np.cumsum((sv**2)[::-1]))[::-1]  # tail[k]: rss of sv[k:]
+    keep = max(1, int(np.sum(tail > (1e-13 * sv[0] if tol is None else tol))))
+    R = sv[:keep, None] * vt[:keep]
+    return R[:, 0], R[:, 1:]
+
+
+def _cone(cp, b: np.ndarray, A: np.ndarray, d, bound) -> list:
+    """``|b + A d| <= bound`` through an auxiliary vector ``y = b + A d``."""
+    y = cp.Variable(b.size)
+    return [y == b + A @ d, cp.norm(y, 2) <= bound]
+
+
+def _two_sided(expr, bound) -> list:
+    """``|expr| <= bound`` elementwise as two linear inequalities (no auxiliary variables,
+    unlike ``cp.abs``)."""
+    return [expr <= bound, -expr <= bound]
+
+
+def _exchange(opt, maps, Q, limits, objective, cap, pts, start=None):
+    """Solve, adding band errors where the fine band exceeds the bound (at most 8 rounds).
+
+    ``start``: a member ``c`` whose excess on the fine band is added before the first solve.
+    """
     uses_band = cap is not None or objective == "residual"
+    if start is not None and uses_band and opt.robust:
+        pts = _worst_band_points(maps, start, cap, pts)
     for _ in range(8):
         out = _solve_once(maps, Q, limits, objective, cap, pts)
         if out is None:
@@ -1012,20 +1072,37 @@ def _exchange(opt, maps, Q, limits, objective, cap, pts):
         c, value = out
         if not uses_band or not opt.robust:
             break
-        fine = maps.fine_band
-        energy = maps.solution_residual(c, fine)
-        bound = 0.5 * rho * (cap if cap is not None else value) ** 2
-        over = energy > bound * 1.02
-        if not np.any(over):
+        grown = _worst_band_points(maps, c, cap if cap is not None else value, pts)
+        if grown.size == pts.size:
             break
-        inner = np.flatnonzero(
-            over
-            & (energy >= np.concatenate([[-np.inf], energy[:-1]]))
-            & (energy >= np.concatenate([energy[1:], [-np.inf]]))
-        )
-        inner = inner[np.argsort(energy[inner])[::-1][:8]]
-        pts = np.unique(np.concatenate([pts, fine[inner]]))
+        pts = grown
     return c, value, pts
+
+
+#: The imposed band starts with at least 1 in ``BAND_START`` of the fine band's errors.
+BAND_START = 8
+#: At most this many fine-band errors join the imposed band in one exchange round.
+BAND_ADD = 16
+#: A fine-band error joins the imposed band where the member's residual exceeds this share
+#: of the bound.
+BAND_EXCESS = 1.02
+
+
+def _worst_band_points(maps, c, cap, pts) -> np.ndarray:
+    """``pts`` with up to 8 of the fine band's local maxima where the member ``c`` exceeds
+    the bound ``0.5 rho cap^2`` by more than 2% (the optimizer's formulas)."""
+    fine = maps.fine_band
+    energy = maps.solution_residual(c, fine)
+    over = energy > 0.5 * maps.truth.rho * cap**2 * BAND_EXCESS
+    if not np.any(over):
+        return pts
+    inner = np.flatnonzero(
+        over
+        & (energy >= np.concatenate([[-np.inf], energy[:-1]]))
+        & (energy >= np.concatenate([energy[1:], [-np.inf]]))
+    )
+    inner = inner[np.argsort(energy[inner])[::-1][:BAND_ADD]]
+    return np.unique(np.concatenate([pts, fine[inner]]))
 
 
 def _measured_correction(opt, maps, c, pts):
@@ -1055,9 +1132,17 @@ def _measured_correction(opt, maps, c, pts):
     z0[:n] = problem.x0[2::2] + 1j * problem.x0[3::2]
     z1[:n] = problem.x1[2::2] + 1j * problem.x1[3::2]
     c_ref = np.array(c)
+    memo: dict = {}
 
     def correction(band):
         band = np.asarray(band, dtype=float)
+        key = band.tobytes()
+        if key not in memo:
+            memo[key] = offset(band)
+            memo[key].setflags(write=False)
+        return memo[key]
+
+    def offset(band):
         wk = np.outer(1.0 + band, truth.omega[low])  # (n_e, L)
         ph = np.exp(-1j * wk[:, :, None] * (problem.t1 - nodes)[None, None, :])
         z = 1j * truth.b[low] * (ph @ v) + np.exp(-1j * wk * T) * z0[low] - z1[low]
@@ -1081,7 +1166,7 @@ def _solve(opt, maps, limits, objective, cap, band=None) -> _Solution | None:
     """
     Q = _basis(maps)
     rho = maps.truth.rho
-    pts = _initial_band(opt) if band is None else np.asarray(band, dtype=float)
+    pts = _initial_band(opt, maps) if band is None else np.asarray(band, dtype=float)
     exact = cap is not None and maps.model is not None
     if exact:  # one solve, then exchange rounds on predictions corrected by a measurement
         first = _solve_once(maps, Q, limits, objective, cap, pts)
@@ -1099,7 +1184,7 @@ def _solve(opt, maps, limits, objective, cap, band=None) -> _Solution | None:
             maps.correction = corr
             if np.max(maps.solution_residual(c, maps.fine_band)) <= bound * 1.05:
                 break
-            out = _exchange(opt, maps, Q, limits, objective, cap, pts)
+            out = _exchange(opt, maps, Q, limits, objective, cap, pts, start=c)
             if out is None:
                 return None
             c, value, pts = out
