@@ -23,6 +23,7 @@ from hubbeam.beamfile import example_path, load_beam
 from hubbeam.errors import PrecisionError
 from hubbeam.io import read_maneuver, read_trajectory
 from hubbeam.model import HubBeam
+from hubbeam.optimal import Optimal
 from hubbeam.simulate import simulate
 from hubbeam.steer import rest_to_rest
 
@@ -78,6 +79,14 @@ def slew(tmp_path_factory):
     return proc, cwd / "hubbeam-out" / "lab-arm"
 
 
+@pytest.fixture(scope="module")
+def library():
+    """The default slew's plan through the library: the CLI's default family (optimal,
+    least peak torque, the band of --robust only reported)."""
+    family = Optimal(objective=cli.DEFAULT_OBJECTIVE, robust=cli.DEFAULT_ROBUST / 100)
+    return rest_to_rest(HubBeam(lab_arm(), 2), math.radians(60), 1.5, trajectory=family)
+
+
 def test_slew_succeeds_quietly(slew):
     proc, out = slew
     assert proc.returncode == 0, proc.stderr
@@ -93,7 +102,7 @@ def test_slew_succeeds_quietly(slew):
         "control energy",
         "terminal error",
         "precision",
-        "float64",
+        "worst over +-10%",
     ):
         assert words in text
     assert len(text.splitlines()) <= 12
@@ -103,7 +112,7 @@ def test_slew_succeeds_quietly(slew):
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no temp dirs
 
 
-def test_slew_json_agrees_with_a_fresh_verification(slew):
+def test_slew_json_agrees_with_a_fresh_verification(slew, library):
     _, out = slew
     doc = json.loads((out / "maneuver.json").read_text())
     assert doc["schema"] == "hubbeam.maneuver" and doc["schema_version"] == 1
@@ -116,7 +125,8 @@ def test_slew_json_agrees_with_a_fresh_verification(slew):
     assert doc["maneuver"]["end"]["theta"] == pytest.approx(math.radians(60), abs=0)
     ver = doc["verification"]
     assert ver["terminal_error"] <= ver["rtol"] == 1e-9
-    m = rest_to_rest(model, math.radians(60), 1.5)
+    m = library
+    assert doc["maneuver"]["trajectory"] == m.trajectory.name
     fresh = relative_error(model, m)
     assert same_order(ver["terminal_error"], fresh), (ver["terminal_error"], fresh)
     assert doc["results"]["control_energy"] == pytest.approx(m.control_energy, rel=1e-12)
@@ -127,7 +137,7 @@ def test_slew_json_agrees_with_a_fresh_verification(slew):
     assert f"{doc['results']['peak_torque']:.4g} N m" in stdout
 
 
-def test_slew_csv_equals_the_library(slew):
+def test_slew_csv_equals_the_library(slew, library):
     _, out = slew
     with (out / "trajectory.csv").open() as fh:
         rows = list(csv.reader(fh))
@@ -149,7 +159,7 @@ def test_slew_csv_equals_the_library(slew):
     t = data[:, 0]
     assert t[0] == 0.0 and t[-1] == 1.5 and np.all(np.diff(t) > 0)
     model = HubBeam(lab_arm(), 2)
-    m = rest_to_rest(model, math.radians(60), 1.5)
+    m = library
     x = m.state(t)
     theta, rate, q, qdot = model.physical(x)
     expected = np.column_stack(
@@ -187,7 +197,7 @@ def test_slew_figures_are_pngs_of_the_promised_size(slew):
         assert png_size(p) == (800, 500), name
 
 
-def test_slew_reads_back(slew):
+def test_slew_reads_back(slew, library):
     _, out = slew
     rec = read_maneuver(out / "maneuver.json")
     assert rec.beam == lab_arm() and rec.model.n_modes == 2
@@ -195,8 +205,7 @@ def test_slew_reads_back(slew):
     m = rec.replan()
     assert m.trajectory.name == rec.trajectory
     t = np.linspace(0, 1.5, 7)
-    ref = rest_to_rest(HubBeam(lab_arm(), 2), math.radians(60), 1.5)
-    np.testing.assert_array_equal(m.control(t), ref.control(t))
+    np.testing.assert_array_equal(m.control(t), library.control(t))
     assert load_beam(out / "beam.toml") == lab_arm()
 
 
@@ -615,7 +624,8 @@ def test_record_beyond_the_modes_the_cli_accepts_is_refused(tmp_path, monkeypatc
 
 def test_robust_band_is_reported_and_recorded(tmp_path, capsys):
     out = tmp_path / "o"
-    assert call("slew", "--modes", "1", "--robust", "5", "--out", str(out)) == 0
+    args = ["--modes", "1", "--robust", "5", "--trajectory", "paper"]
+    assert call("slew", *args, "--out", str(out)) == 0
     text = capsys.readouterr().out
     assert "worst over +-5%" in text and "simulated" in text
     res = json.loads((out / "maneuver.json").read_text())["results"]

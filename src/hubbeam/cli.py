@@ -206,8 +206,11 @@ TRAJECTORIES = {
     "robust": lambda: RobustPolynomial(2),
     "optimal": lambda: None,  # built from --objective, --robust, --max-residual, --smooth
 }
-#: Default of ``--trajectory``.
-DEFAULT_TRAJECTORY = "auto"
+#: Default of ``--trajectory``: the optimal member of the family (least peak torque, the
+#: worst residual over ``--robust`` reported).
+DEFAULT_TRAJECTORY = "optimal"
+#: Default of ``--robust`` [percent].
+DEFAULT_ROBUST = 10.0
 #: ``--objective`` choices (hubbeam.optimal.OBJECTIVES) and the default.
 OBJECTIVES = ("peak", "energy", "torque", "root_moment", "residual")
 DEFAULT_OBJECTIVE = "torque"
@@ -494,12 +497,13 @@ def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
         "--trajectory",
         choices=sorted(TRAJECTORIES),
         default=DEFAULT_TRAJECTORY,
-        help="flat-output family: 'paper' (the minimal polynomial of Theorem 2), 'smooth' "
+        help="flat-output family: 'optimal' (default; hubbeam.Optimal: the member of "
+        "Theorem 2's family that is best for --objective within --robust/--max-residual/"
+        "--smooth), 'paper' (the minimal polynomial of Theorem 2), 'smooth' "
         "(free-motion blend with SmoothTransition(3): lower peaks for many modes), 'robust' "
         "(rest-to-rest only: RobustPolynomial(2), insensitive to frequency errors) or 'auto' "
         "(the library's default: paper for rest-to-rest, the blend with SmoothTransition(2) "
-        "otherwise) or 'optimal' (hubbeam.Optimal: the member of Theorem 2's family that is "
-        "best for --objective within --robust/--max-residual/--smooth)",
+        "otherwise)",
     )
     p.add_argument(
         "--objective",
@@ -512,11 +516,11 @@ def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
     p.add_argument(
         "--robust",
         type=_percent,
-        default=None,
+        default=DEFAULT_ROBUST,
         metavar="PCT",
         help="frequency error band [percent]: the summary reports the worst residual "
         "vibration over +-PCT (simulated); with --trajectory optimal and --max-residual the "
-        "plan keeps it below that bound over the band",
+        f"plan keeps it below that bound over the band (default {DEFAULT_ROBUST:g}; 0: none)",
     )
     p.add_argument(
         "--max-residual",
