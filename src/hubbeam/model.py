@@ -412,3 +412,139 @@ def _gauss_panels(length: float, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
     panels = max(8, 2 * n_modes)
     nodes, weights = gauss_legendre(np.linspace(0.0, length, panels + 1), 16)
     return nodes.ravel(), weights.ravel()
+
+
+# -- the torque-driven arm ------------------------------------------------------------------
+#
+# With the hub torque ``tau`` as the input instead of the hub acceleration, the hub is free
+# (pinned to its axis, not locked): ``J_r v = tau - rho sum_j b_j omega_j xi_j``. The methods
+# below are written through the model's generic quantities (``omega``, ``b``, ``rho``,
+# ``rigid_inertia`` and an optional modal ``damping``), attached to :class:`HubBeam` here so
+# that they compose with any model that provides those.
+
+
+def _torque_inertia(self: HubBeam, what: str) -> float:
+    jr = self.rigid_inertia
+    if jr is None:
+        raise ValueError(
+            f"{what} needs the hub inertia J0: give Beam(..., hub_inertia=J0) or "
+            "HubBeam.from_modal(..., hub_inertia=J0)"
+        )
+    return float(jr)
+
+
+def _torque_matrices(self: HubBeam) -> tuple[np.ndarray, np.ndarray]:
+    """``(A_tau, B_tau)``: the model (2.1) driven by the hub torque [N m].
+
+    ``x' = A_tau x + B_tau tau`` with ``v = (tau - k . x) / J_r``, ``k`` the coupling row of
+    :meth:`HubBeam.torque` (``rho b_j omega_j`` on ``xi_j``), so
+    ``A_tau = A - B k / J_r`` and ``B_tau = B / J_r``. A modal damping ratio
+    ``zeta_j`` (``getattr(self, "damping", 0)``, scalar or per mode) adds
+    ``-2 zeta_j omega_j eta_j`` to ``eta_j'``.
+
+    Raises
+    ------
+    ValueError
+        If the model has no hub inertia.
+    """
+    jr = _torque_inertia(self, "the torque-driven model")
+    a = self.A
+    bvec = self.b_vector
+    k = np.zeros(self.n_states)
+    k[2::2] = self.rho * self.b * self.omega
+    a_tau = a - np.outer(bvec, k) / jr
+    zeta = np.broadcast_to(np.asarray(getattr(self, "damping", 0.0) or 0.0, float), self.b.shape)
+    idx = 3 + 2 * np.arange(self.n_modes)
+    a_tau[idx, idx] -= 2.0 * zeta * self.omega
+    return a_tau, (bvec / jr)[:, None]
+
+
+def _free_hub_frequencies(self: HubBeam, n: int | None = None) -> np.ndarray:
+    """Natural frequencies of the torque-driven arm (free hub, pinned to its axis) [rad/s].
+
+    The hub-locked frequencies ``omega_j`` (:attr:`HubBeam.omega`) are those of the beam on
+    a hub held still; a motor driven by a torque lets the hub turn, and the arm rings at
+    these instead. They are the nonzero roots ``w`` of the torque-driven eigenproblem of
+    this model, i.e. of the secular equation
+
+        J_r + rho sum_j b_j^2 omega_j^2 / (omega_j^2 - w^2) = 0,
+
+    one in each interval ``(omega_j, omega_{j+1})`` and one above ``omega_N``, found by
+    bracketed root finding (``scipy.optimize.brentq``) in ``s = w^2 / omega_j^2``.
+
+    Parameters
+    ----------
+    n : int, optional
+        How many (the lowest ``n``, at most ``N``); default all ``N``. The highest ones
+        depend on the modes kept: for the physical arm use a model with many more modes
+        than frequencies asked for (``hubbeam modes`` uses 60).
+
+    Raises
+    ------
+    ValueError
+        If the model has no hub inertia or ``n > N``.
+    """
+    from scipy.optimize import brentq
+
+    count = self.n_modes if n is None else val.count("n", n, maximum=self.n_modes)
+    jr = _torque_inertia(self, "free_hub_frequencies")
+    w = np.sort(np.asarray(self.omega, dtype=float))
+    order = np.argsort(self.omega, kind="stable")
+    c = self.rho * np.asarray(self.b, dtype=float)[order] ** 2  # rho b_j^2
+    out = np.empty(count)
+    for j in range(count):
+        wj = w[j]
+        r2 = (w / wj) ** 2  # omega_i^2 / omega_j^2
+
+        def f(s: float, r2=r2) -> float:
+            return jr + float(np.sum(c * r2 / (r2 - s)))
+
+        lo = 1.0
+        if j + 1 < w.size:
+            hi = r2[j + 1]
+        else:  # above the last frequency: f rises from -inf to J_r
+            hi = 2.0
+            while f(hi) < 0.0:
+                hi *= 2.0
+        eps = np.finfo(float).eps
+        a, b = lo * (1.0 + 8 * eps), hi * (1.0 - 8 * eps)
+        if not (f(a) < 0.0 < f(b)):  # pragma: no cover - the poles make this impossible
+            raise ValueError(f"free-hub frequency {j + 1} could not be bracketed")
+        s = brentq(f, a, b, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
+        out[j] = wj * np.sqrt(s)
+    return out
+
+
+def _to_statespace_input(self: HubBeam, output: str = "state", input: str = "acceleration"):
+    """The model as a python-control ``StateSpace``, driven by ``input``.
+
+    Parameters
+    ----------
+    output : {"state", "angle"}
+        As for the acceleration-driven form.
+    input : {"acceleration", "torque"}
+        ``"acceleration"``: the hub acceleration ``v`` (the paper's (2.1));
+        ``"torque"``: the hub torque [N m] (:meth:`HubBeam.torque_matrices`).
+    """
+    if input not in ("acceleration", "torque"):
+        raise ValueError(f"input must be 'acceleration' or 'torque', got {input!r}")
+    if input == "acceleration":
+        return _ACCELERATION_STATESPACE(self, output)
+    if output not in ("state", "angle"):
+        raise ValueError(f"output must be 'state' or 'angle', got {output!r}")
+    try:
+        import control
+    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+        raise ImportError(
+            "HubBeam.to_statespace needs python-control: pip install 'hubbeam[control]'"
+        ) from exc
+    a, b = self.torque_matrices()
+    n = self.n_states
+    c = np.eye(n) if output == "state" else np.eye(1, n)
+    return control.ss(a, b, c, np.zeros((c.shape[0], 1)))
+
+
+_ACCELERATION_STATESPACE = HubBeam.to_statespace
+HubBeam.torque_matrices = _torque_matrices
+HubBeam.free_hub_frequencies = _free_hub_frequencies
+HubBeam.to_statespace = _to_statespace_input

@@ -265,6 +265,12 @@ class Maneuver(PhysicalOutputs):
         """``max |w(l, t)|`` [m] along the plan (needs mode shapes)."""
         return self._peak_of(self.tip_deflection)
 
+    def sample(self, rate: float, hold: str = "zoh", **kwargs):
+        """The plan at a fixed rate for a drive: :func:`hubbeam.export.sample`."""
+        from .export import sample
+
+        return sample(self, rate, hold, **kwargs)
+
     @cached_property
     def control_energy(self) -> float:
         """``int_{t0}^{t1} v(t)^2 dt`` [rad^2/s^3]."""
