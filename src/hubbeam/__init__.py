@@ -77,6 +77,15 @@ _EXPORTS: dict[str, str] = {
     "read_maneuver": "io",
     "read_state": "io",
     "read_trajectory": "io",
+    # the drive: fixed-rate export, the torque-driven arm, feedback tracking
+    "DriveSamples": "export",
+    "TorqueSimulation": "torquesim",
+    "simulate_torque": "torquesim",
+    "track": "track",
+    "Truth": "track",
+    "Tracking": "track",
+    "check_beam": "plausibility",
+    "PlausibilityWarning": "plausibility",
     # errors
     "PrecisionError": "errors",
     "UncontrollableError": "errors",
@@ -89,6 +98,7 @@ _MODULE_ALIASES: dict[str, str] = {
     "steering": "steer",
     "spillover_module": "spillover",
     "sensitivity_module": "sensitivity",
+    "track_module": "track",
 }
 
 

@@ -147,10 +147,22 @@ def beam_from_mapping(
     values = {k: _number(data, k, source) for k in required}
     values["offset"] = _number(data, "offset", source) if "offset" in data else 0.0
     name = _name(data, source, default_name)
+    from .plausibility import PlausibilityError, check_beam, check_material
+
     try:
-        if form == "direct":
-            return Beam(name=name, **values)
-        return Beam.from_material(name=name, **values)
+        if form == "material":
+            check_material(
+                **{k: values[k] for k in ("length", "E", "density", "width", "thickness")}
+            )
+        beam = (
+            Beam(name=name, **values)
+            if form == "direct"
+            else Beam.from_material(name=name, **values)
+        )
+        check_beam(beam)
+        return beam
+    except PlausibilityError as exc:
+        raise BeamFileError(f"{source}: {exc}") from None
     except ValueError as exc:  # pragma: no cover - the checks above cover Beam's own
         raise BeamFileError(f"{source}: {exc}") from None
 

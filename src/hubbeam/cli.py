@@ -6,6 +6,8 @@ Commands
 ``hubbeam steer``  steer between two states given as JSON files
 ``hubbeam modes``  the modal table of a beam
 ``hubbeam compare`` hubbeam's plan against other methods (:mod:`hubbeam.compare`)
+``hubbeam export`` a maneuver.json at a fixed rate for a drive (:mod:`hubbeam.export`)
+``hubbeam track``  a slew under feedback on a truth that differs (:mod:`hubbeam.track`)
 
 Exit codes: 0 success, 1 the requested accuracy was not reached, 2 bad usage or input,
 130 interrupted (SIGINT, Ctrl-C), 143 terminated (SIGTERM). An interrupted or terminated
@@ -321,6 +323,12 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         metavar="M",
         help="instead of --time: keep the tip deflection within M [m]",
     )
+    p.add_argument(
+        "--time-step",
+        type=_positive,
+        metavar="S",
+        help="round the duration up to a multiple of S seconds (the drive's time grid)",
+    )
     _common(p)
     p.set_defaults(func=_slew)
 
@@ -355,6 +363,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("-n", type=_count, default=6, metavar="N", help="number of modes (default 6)")
     p.set_defaults(func=_modes)
 
+    _add_drive_commands(sub)
     _add_compare(sub, argv)
     return parser
 
@@ -596,11 +605,14 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
         _check_run_budget(model, max(rigid_lower_bound(model, angle, torque), 1e-3), args)
 
         label = f"searching the fastest slew within the limits ({args.modes} modes)"
-        plan = functools.partial(fastest_slew, **limits, **_plan_options(args))
+        step = {"time_step": args.time_step} if args.time_step else {}
+        plan = functools.partial(fastest_slew, **limits, **step, **_plan_options(args))
         maneuver = progress.run(0.05, label, plan, model, angle)
         args.time = maneuver.duration
     else:
         args.time = 2.0 if args.time is None else args.time
+        if args.time_step:
+            args.time = math.ceil(args.time / args.time_step - 1e-9) * args.time_step
         _check_run_budget(model, args.time, args)
         label = f"planning and verifying ({args.modes} modes)"
         plan = functools.partial(rest_to_rest, **_plan_options(args))
@@ -662,6 +674,10 @@ def _finish(
     progress: Progress,
 ) -> int:
     animate = args.animate
+    if maneuver.model.beam is not None:
+        from .plausibility import check_deflection
+
+        check_deflection(maneuver.peak_tip_deflection, maneuver.model.beam.length)
     progress(0.4, "sampling the maneuver")
     samples = sample_maneuver(maneuver)
     files: dict[str, Any] = {
@@ -703,7 +719,9 @@ def _finish(
         write_json(tmp / "maneuver.json", doc)
         raise_if_signalled()
     progress.clear()
-    print(summary(doc, headline, out))
+    beam = maneuver.model.beam
+    free = None if beam is None else _free_hub_hz(beam, min(8, maneuver.model.n_modes))
+    print(summary(doc, headline, out, free_hub_hz=free))
     return 0
 
 
@@ -772,8 +790,11 @@ def _beam_motion(
     return maneuver.model.physical(x)[0], maneuver.model.deflection(x, positions)
 
 
-def summary(doc: dict[str, Any], headline: str, out: Path) -> str:
-    """The short report printed after ``slew`` and ``steer`` (from ``maneuver.json``)."""
+def summary(
+    doc: dict[str, Any], headline: str, out: Path, free_hub_hz: Sequence[float] | None = None
+) -> str:
+    """The short report printed after ``slew`` and ``steer`` (from ``maneuver.json``), with
+    the free-hub frequencies of the torque-driven arm when given."""
     r, ver = doc["results"], doc["verification"]
     hz = doc["modal"]["frequency_hz"]
     freqs = " ".join(f"{f:.4g}" for f in hz[:8]) + (" ..." if len(hz) > 8 else "")
@@ -781,9 +802,14 @@ def summary(doc: dict[str, Any], headline: str, out: Path) -> str:
     if doc["files"]["animation"]:
         figs.append(doc["files"]["animation"])
     spill_label = f"left in modes {len(hz) + 1}-{r['spillover']['truth_modes']}"
+    free = []
+    if free_hub_hz is not None:
+        text = " ".join(f"{f:.4g}" for f in free_hub_hz[:8]) + (" ..." if len(hz) > 8 else "")
+        free = [f"  free-hub frequencies  {text} Hz (torque-driven motor)"]
     lines = [
         headline,
-        f"  modal frequencies     {freqs} Hz",
+        f"  modal frequencies     {freqs} Hz (hub locked)",
+        *free,
         f"  peak hub torque       {r['peak_torque']:.4g} N m",
         f"  peak root moment      {r['peak_root_moment']:.4g} N m",
         f"  peak tip deflection   {1e3 * r['peak_tip_deflection']:.4g} mm",
@@ -813,11 +839,24 @@ def _modes(args: argparse.Namespace, progress: Progress) -> int:
         f"# {beam.name}: length {beam.length:g} m, EI {beam.EI:.4g} N m^2, "
         f"rho {beam.rho:.4g} kg/m, offset {beam.offset:g} m"
     )
-    print(f"{'j':>4} {'B_j':>20} {'omega_j [rad/s]':>18} {'f_j [Hz]':>14} {'b_j':>14}")
+    free = _free_hub_hz(beam, args.n)
+    print(
+        "# hub locked (held hub): omega_j, f_j; free hub (torque-driven, the motor's arm): "
+        + (
+            f"f_free_j from a {FREE_HUB_MODES(args.n)}-mode model"
+            if free is not None
+            else "needs hub_inertia"
+        )
+    )
+    print(
+        f"{'j':>4} {'B_j':>20} {'omega_j [rad/s]':>18} {'f_j [Hz]':>14} {'b_j':>14}"
+        + (f" {'f_free_j [Hz]':>14}" if free is not None else "")
+    )
     for j in range(m.n):
         print(
             f"{j + 1:>4} {m.roots[j]:>20.15f} {m.frequencies[j]:>18.6f} "
             f"{m.frequencies_hz[j]:>14.6f} {m.coupling[j]:>14.6e}"
+            + (f" {free[j]:>14.6f}" if free is not None else "")
         )
     return 0
 
@@ -878,7 +917,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     progress = Progress(sys.stderr)
     try:
-        with _signals_as_exceptions():
+        with _signals_as_exceptions(), _plausibility_warnings(progress):
             code = args.func(args, progress)
         progress.clear()
         return code
@@ -930,6 +969,351 @@ def _interruption(exc: BaseException) -> BaseException | None:
         seen.add(id(current))
         current = current.__cause__ or current.__context__
     return None
+
+
+# -- the drive: free-hub frequencies, export, tracking --------------------------------------
+
+
+def FREE_HUB_MODES(n: int) -> int:
+    """Modes of the model whose free-hub frequencies the CLI prints: ``max(60, n + 20)``."""
+    return max(60, n + 20)
+
+
+def _free_hub_hz(beam: Beam, n: int) -> np.ndarray | None:
+    """The first ``n`` free-hub frequencies [Hz] of the beam (None without a hub inertia)."""
+    if beam.hub_inertia is None:
+        return None
+    model = HubBeam(beam, FREE_HUB_MODES(n))
+    return model.free_hub_frequencies(n) / (2.0 * math.pi)
+
+
+@contextmanager
+def _plausibility_warnings(progress: Progress) -> Iterator[None]:
+    """Print hubbeam's plausibility warnings as ``hubbeam: warning: ...`` on stderr."""
+    import warnings
+
+    from .plausibility import PlausibilityWarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, PlausibilityWarning):
+            progress.clear()
+            print(f"hubbeam: warning: {message}", file=sys.stderr)
+        else:  # pragma: no cover - other warnings keep Python's display
+            previous(message, category, filename, lineno, file, line)
+
+    with warnings.catch_warnings():
+        previous = warnings.showwarning
+        warnings.simplefilter("always", PlausibilityWarning)
+        warnings.showwarning = show
+        yield
+
+
+EXPORT_SUFFIX = {"csv": "csv", "json": "json", "mat": "mat", "ros2": "yaml"}
+#: Largest replay (steps) the export command checks on the torque-driven truth model.
+EXPORT_REPLAY_STEPS = 1_000_000
+
+
+def _section_thickness(path: str | None) -> float | None:
+    """The thickness of a material-form beam file (None for the direct form); the lab
+    arm's when no file is given."""
+    if path is None:
+        return 0.004
+    import tomllib
+
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise BeamFileError(f"{path}: cannot read the section: {exc}") from None
+    value = data.get("thickness")
+    return (
+        float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+    )
+
+
+def _add_drive_commands(sub: Any) -> None:
+    p = sub.add_parser(
+        "export",
+        help="a maneuver.json at a fixed rate for a drive or a simulator",
+        description="Sample the maneuver of MANEUVER.json (planned again and verified) at "
+        "--rate Hz and write t, theta, theta', v, torque, tip deflection and root moment (and "
+        "the root strain when the section is known) as CSV, JSON, a MAT-file for Simulink or a "
+        "ROS 2 trajectory_msgs/JointTrajectory in YAML. The torque is replayed on the 60-mode "
+        "torque-driven model and what it leaves is printed. See docs/drive.md.",
+    )
+    p.add_argument("maneuver", metavar="MANEUVER.json", help="a file written by slew or steer")
+    p.add_argument("--rate", type=_positive, required=True, metavar="HZ", help="sample rate [Hz]")
+    p.add_argument("--format", choices=("csv", "json", "mat", "ros2"), default="csv")
+    p.add_argument(
+        "--hold",
+        choices=("zoh", "linear"),
+        default="zoh",
+        help="how the drive holds the torque between samples (zoh: the step means)",
+    )
+    p.add_argument("--out", metavar="FILE", help="output file (default next to MANEUVER.json)")
+    p.add_argument("--force", action="store_true", help="replace FILE if it exists")
+    p.add_argument(
+        "--beam",
+        metavar="FILE.toml",
+        help="a material-form beam file giving the section thickness (adds root_strain)",
+    )
+    p.add_argument("--thickness", type=_positive, metavar="M", help="section thickness [m]")
+    p.add_argument(
+        "--gauge", type=_finite, default=0.0, metavar="M", help="strain gauge position [m]"
+    )
+    p.set_defaults(func=_export)
+
+    p = sub.add_parser(
+        "track",
+        help="a slew under feedback on an arm that differs from the model",
+        description="Plan a rest-to-rest slew, then run it as the feedforward of a discrete-time "
+        "LQR with a Kalman observer (hub encoder, root strain gauge) on a truth model with more "
+        "modes and a scaled stiffness (and a payload or damping); report the tip's settling, "
+        "the torque, the vibration left and the loop margins, with figures with and without "
+        "feedback. See docs/drive.md.",
+    )
+    p.add_argument("--angle", type=_finite, default=90.0, help="slew angle [deg] (default 90)")
+    p.add_argument("--time", type=_positive, default=2.0, help="duration [s] (default 2)")
+    p.add_argument("--modes", type=_count, default=4, metavar="N", help="planned modes (4)")
+    p.add_argument("--beam", metavar="FILE.toml", help="beam file (default: the lab arm)")
+    p.add_argument("--rate", type=_positive, default=1000.0, metavar="HZ", help="loop rate (1000)")
+    p.add_argument("--truth-modes", type=_count, default=60, metavar="M", help="truth modes (60)")
+    p.add_argument(
+        "--stiffness", type=_positive, default=1.0, help="truth EI / planned EI (default 1)"
+    )
+    p.add_argument("--payload", type=_finite, default=0.0, metavar="KG", help="truth tip mass")
+    p.add_argument("--damping", type=_finite, default=0.0, help="truth modal damping ratio")
+    p.add_argument("--counts", type=_count, default=4096, help="encoder counts per turn (4096)")
+    p.add_argument(
+        "--strain-noise",
+        type=_percent,
+        default=1.0,
+        metavar="PCT",
+        help="strain gauge noise, percent of the plan's peak strain (default 1)",
+    )
+    p.add_argument(
+        "--sensors",
+        default="encoder,root_strain",
+        help="comma-separated: encoder, root_strain (default both)",
+    )
+    p.add_argument("--max-torque", type=_positive, metavar="NM", help="torque saturation [N m]")
+    p.add_argument("--band", type=_positive, default=1.0, metavar="MM", help="tip band [mm] (1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the strain noise (default 0)")
+    p.add_argument(
+        "--out", metavar="DIR", help="output directory (default ./hubbeam-out/<beam>-track)"
+    )
+    p.add_argument("--force", action="store_true", help="replace DIR if it exists")
+    p.add_argument(
+        "--max-seconds",
+        type=_positive,
+        default=DEFAULT_BUDGET,
+        metavar="S",
+        help=f"refuse a plan predicted to take longer (default {DEFAULT_BUDGET:g})",
+    )
+    p.set_defaults(func=_track)
+
+
+def _export(args: argparse.Namespace, progress: Progress) -> int:
+    from .export import export
+    from .io import read_maneuver
+    from .torquesim import simulate_torque
+
+    record = read_maneuver(args.maneuver)
+    src = Path(args.maneuver)
+    base = src if src.is_dir() else src.parent
+    if args.out is not None and not args.out.strip():
+        raise UsageError("--out must name a file, got an empty string")
+    rate_txt = f"{args.rate:g}".replace(".", "p")
+    out = Path(args.out) if args.out else base / f"drive-{rate_txt}hz.{EXPORT_SUFFIX[args.format]}"
+    if out.exists() and not args.force:
+        raise OutputExistsError(f"{out} exists: give --force to replace it")
+    thickness = args.thickness
+    if thickness is None and args.beam is not None:
+        load_beam(args.beam)  # checked like any beam file
+        thickness = _section_thickness(args.beam)
+    steps = (record.t1 - record.t0) * args.rate
+    if steps > 20_000_000:
+        raise UsageError(
+            f"--rate {args.rate:g} over {record.t1 - record.t0:g} s is {steps:.3g} samples: "
+            "lower the rate"
+        )
+    maneuver = progress.run(0.05, "planning and verifying again", record.replan)
+    samples = export(
+        maneuver,
+        out,
+        args.rate,
+        args.format,
+        args.hold,
+        thickness=thickness,
+        gauge=args.gauge,
+        force=args.force,
+        progress=lambda f, label: progress(0.2 + 0.5 * f, label),
+    )
+    lines = [
+        f"{record.beam.name}: {samples.t.size} samples at {args.rate:g} Hz "
+        f"({args.hold}) of [{record.t0:g}, {record.t1:g}] s",
+        f"  columns               {', '.join(samples.names)}",
+    ]
+    if record.model.beam is not None and record.model.rigid_inertia is not None:
+        if samples.t.size <= EXPORT_REPLAY_STEPS:
+            truth = HubBeam(record.model.beam, spillover_truth_modes(record.model.n_modes))
+            label = f"replaying on the {truth.n_modes}-mode torque-driven model"
+            sim = progress.run(
+                0.8,
+                label,
+                lambda: simulate_torque(
+                    truth,
+                    samples.torque,
+                    args.rate,
+                    t0=samples.t[0],
+                    hold=args.hold,
+                    extra_steps=1,
+                ),
+            )
+            x = sim.x_final
+            x1 = np.zeros(truth.n_states)
+            x1[: record.x1.size] = record.x1
+            lines.append(
+                f"  replayed ({args.hold})       {float(truth.elastic_energy(x)):.2e} J left, "
+                f"hub {abs(x[0] - x1[0]):.1e} rad / {abs(x[1] - x1[1]):.1e} rad/s off "
+                f"({truth.n_modes}-mode torque-driven model)"
+            )
+        else:
+            lines.append(f"  replay check skipped: more than {EXPORT_REPLAY_STEPS} steps")
+    lines.append(f"  wrote {out}")
+    progress.clear()
+    print("\n".join(lines))
+    return 0
+
+
+def _track(args: argparse.Namespace, progress: Progress) -> int:
+    import json
+
+    from . import plot
+    from .steer import rest_to_rest
+    from .track import Truth, track
+
+    beam = _beam(args.beam)
+    out = _out_dir(args, beam, "-track")
+    check_output_directory(out, args.force)
+    sensors = tuple(s.strip() for s in args.sensors.split(",") if s.strip())
+    truth = Truth(
+        modes=args.truth_modes,
+        stiffness=args.stiffness,
+        payload=args.payload,
+        damping=args.damping,
+    )
+    model = HubBeam(beam, args.modes)
+    _check_run_budget(
+        model, args.time, argparse.Namespace(max_seconds=args.max_seconds, robust=None)
+    )
+    angle = math.radians(args.angle)
+    plan = functools.partial(rest_to_rest, budget=args.max_seconds)
+    maneuver = progress.run(
+        0.02, f"planning and verifying ({args.modes} modes)", plan, model, angle, args.time
+    )
+    result = track(
+        maneuver,
+        truth,
+        rate=args.rate,
+        sensors=sensors,
+        counts=args.counts,
+        strain_noise=args.strain_noise / 100.0,
+        thickness=_section_thickness(args.beam),
+        max_torque=args.max_torque,
+        band=args.band / 1e3,
+        seed=args.seed,
+        progress=lambda f, label: progress(0.1 + 0.8 * f, label),
+    )
+    r = result
+    doc = {
+        "schema": "hubbeam.track",
+        "schema_version": 1,
+        "version": __version__,
+        "inputs": {k: v for k, v in vars(args).items() if k != "func"},
+        "truth": {
+            "modes": truth.modes,
+            "stiffness": truth.stiffness,
+            "payload": truth.payload,
+            "damping": truth.damping,
+        },
+        "results": {
+            "band": r.band,
+            "settling_time": r.settling_time if math.isfinite(r.settling_time) else None,
+            "settled": r.settled,
+            "peak_torque": r.peak_torque,
+            "residual_energy": r.residual_energy,
+            "peak_tip_error_after": r.peak_tip_error_after,
+            "open_loop_settling_time": r.open_loop_settling_time
+            if math.isfinite(r.open_loop_settling_time)
+            else None,
+            "open_loop_residual_energy": r.open_loop_residual_energy,
+            "open_loop_peak_tip_error_after": r.open_loop_peak_tip_error_after,
+            "margins": r.margins,
+        },
+        "files": {
+            "figures": {"tip_error": "tip_error.png", "tip_deflection": "tip_deflection.png"}
+        },
+    }
+    title = (
+        f"{beam.name}, {args.modes} modes planned, {truth.modes}-mode truth, "
+        f"EI x{truth.stiffness:g}"
+    )
+    with output_directory(out, force=args.force) as tmp:
+        progress(0.92, "figures")
+        plot.save_figure(
+            plot.tracking_figure(
+                r.closed.t,
+                r.closed.tip_error,
+                r.open.tip_error,
+                t1=r.t1,
+                band=r.band,
+                ylabel="tip position error [mm]",
+                title=f"Tip tracking error: {title}",
+            ),
+            tmp / "tip_error.png",
+        )
+        plot.save_figure(
+            plot.tracking_figure(
+                r.closed.t,
+                r.closed.tip_deflection,
+                r.open.tip_deflection,
+                t1=r.t1,
+                band=r.band,
+                ylabel="tip deflection w(l) [mm]",
+                title=f"Tip deflection: {title}",
+            ),
+            tmp / "tip_deflection.png",
+        )
+        atomic_write_text(tmp / "track.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
+        raise_if_signalled()
+    progress.clear()
+
+    def settle(x: float) -> str:
+        return f"{x:.3f} s after t1" if math.isfinite(x) else "not within the run"
+
+    m = r.margins
+    lines = [
+        f"{beam.name}: {args.angle:g} deg in {args.time:g} s, {args.modes} modes planned, "
+        f"tracked at {args.rate:g} Hz on a {truth.modes}-mode truth (EI "
+        f"x{truth.stiffness:g}, payload {truth.payload:g} kg, damping {truth.damping:g})",
+        f"  tip settles (+-{1e3 * r.band:g} mm)  {settle(r.settling_time)} with feedback; "
+        f"{settle(r.open_loop_settling_time)} without",
+        f"  tip error after t1+{r.window:g}s  {1e3 * r.peak_tip_error_after:.3g} mm with "
+        "feedback; "
+        f"{1e3 * r.open_loop_peak_tip_error_after:.3g} mm without",
+        f"  energy after t1+{r.window:g}s     {r.residual_energy:.2e} J with feedback; "
+        f"{r.open_loop_residual_energy:.2e} J without",
+        f"  peak torque           {r.peak_torque:.4g} N m",
+    ]
+    if m is not None:
+        lines.append(
+            f"  loop margins          gain {m['gain_margin']:.3g}, phase "
+            f"{m['phase_margin']:.3g} deg, stability {m['stability_margin']:.3g} (nominal "
+            f"{args.modes}-mode model, at the plant input)"
+        )
+    lines.append(f"  wrote {out}/: track.json tip_error.png tip_deflection.png")
+    print("\n".join(lines))
+    return 0
 
 
 if __name__ == "__main__":

@@ -439,7 +439,8 @@ def _torque_matrices(self: HubBeam) -> tuple[np.ndarray, np.ndarray]:
     ``x' = A_tau x + B_tau tau`` with ``v = (tau - k . x) / J_r``, ``k`` the coupling row of
     :meth:`HubBeam.torque` (``rho b_j omega_j`` on ``xi_j``), so
     ``A_tau = A - B k / J_r`` and ``B_tau = B / J_r``. A modal damping ratio
-    ``zeta_j`` (``getattr(self, "damping", 0)``, scalar or per mode) adds
+    ``zeta_j`` (``self.damping`` or ``self.modes.damping`` where the model carries one, scalar or
+    per mode) adds
     ``-2 zeta_j omega_j eta_j`` to ``eta_j'``.
 
     Raises
@@ -453,7 +454,10 @@ def _torque_matrices(self: HubBeam) -> tuple[np.ndarray, np.ndarray]:
     k = np.zeros(self.n_states)
     k[2::2] = self.rho * self.b * self.omega
     a_tau = a - np.outer(bvec, k) / jr
-    zeta = np.broadcast_to(np.asarray(getattr(self, "damping", 0.0) or 0.0, float), self.b.shape)
+    zeta = getattr(self, "damping", None)
+    if zeta is None:
+        zeta = getattr(self.modes, "damping", None)
+    zeta = np.broadcast_to(np.asarray(0.0 if zeta is None else zeta, float), self.b.shape)
     idx = 3 + 2 * np.arange(self.n_modes)
     a_tau[idx, idx] -= 2.0 * zeta * self.omega
     return a_tau, (bvec / jr)[:, None]

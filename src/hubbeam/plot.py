@@ -259,3 +259,29 @@ def save_animation(
             progress_callback=progress,
         )
     return p
+
+
+def tracking_figure(
+    t: np.ndarray,
+    closed: np.ndarray,
+    opened: np.ndarray,
+    *,
+    t1: float,
+    band: float,
+    ylabel: str,
+    title: str = "Tracking",
+) -> Figure:
+    """A tracked quantity [mm] with feedback (top) and without it (bottom): the settling band
+    ``+-band`` after ``t1`` and the end of the plan marked."""
+    fig, (a1, a2) = _figure(2, title)
+    for ax, y, label, color in (
+        (a1, closed, "with feedback", "C0"),
+        (a2, opened, "feedforward only", "C3"),
+    ):
+        ax.plot(t, 1e3 * y, color=color, label=label)
+        ax.axvline(t1, color="0.5", ls=":", lw=1)
+        ax.axhspan(-1e3 * band, 1e3 * band, color="C2", alpha=0.15, lw=0)
+        ax.set_ylabel(ylabel)
+        ax.legend(loc="best", fontsize="small")
+    a2.set_xlabel("time t [s]")
+    return fig
