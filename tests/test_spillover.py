@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from hubbeam import Beam, HubBeam, rest_to_rest, steer
+from hubbeam import Beam, HubBeam, MinimalPolynomial, rest_to_rest, steer
 from hubbeam.beam import lab_arm
 from hubbeam.spillover import spillover
 
@@ -88,3 +88,54 @@ def test_spillover_takes_any_plan():
         # both leave the 3 planned modes (nearly) at rest and something in the others
         assert sp.truth_modes == 20 and sp.energy_unmodelled > 0.0
         assert sp.terminal_error_planned < 1e-8  # the planned modes end at rest
+
+
+# -- the closed form for polynomial plans ---------------------------------------------------
+
+
+@pytest.mark.parametrize(("n", "duration"), [(1, 2.0), (2, 5.0), (4, 2.0), (4, 30.0)])
+def test_closed_form_agrees_with_the_simulator(n, duration):
+    from hubbeam import spillover_module as sp_mod
+    from hubbeam.simulate import simulate
+
+    m = rest_to_rest(HubBeam(lab_arm(), n), 1.2, duration)
+    truth = HubBeam(lab_arm(), 40)
+    x0 = np.zeros(truth.n_states)
+    closed = sp_mod.polynomial_final_state(m, truth, x0)
+    sim = simulate(truth, m.control, x0, (m.t0, m.t1))
+    np.testing.assert_allclose(closed, sim.x_final, rtol=0, atol=1e-13)
+    e_closed = 0.5 * truth.rho * (closed[2 * n + 2 :] ** 2).sum()
+    e_sim = 0.5 * truth.rho * (sim.x_final[2 * n + 2 :] ** 2).sum()
+    if e_sim > 1e-24:  # above the simulator's rounding floor
+        assert e_closed == pytest.approx(e_sim, rel=1e-6)
+
+
+def test_closed_form_with_a_vibrating_start():
+    from hubbeam import spillover_module as sp_mod
+    from hubbeam.simulate import simulate
+
+    model = HubBeam(BEAM, 3)
+    x0 = model.state(0.2, 0.1, [1e-3, -2e-4, 0.0], [0.0, 1e-3, 0.0])
+    x1 = model.state(1.0)
+    m = steer(model, x0, x1, 0.0, 3.0, trajectory=MinimalPolynomial())
+    truth = HubBeam(BEAM, 12)
+    big0 = np.zeros(truth.n_states)
+    big0[: x0.size] = x0
+    closed = sp_mod.polynomial_final_state(m, truth, big0)
+    sim = simulate(truth, m.control, big0, (m.t0, m.t1))
+    np.testing.assert_allclose(closed, sim.x_final, rtol=0, atol=1e-12)
+
+
+def test_long_slew_spillover_does_not_simulate(monkeypatch):
+    """A 300 s slew: the 60-mode check is closed form per mode, no simulation."""
+    from hubbeam import spillover_module as sp_mod
+
+    m = rest_to_rest(HubBeam(lab_arm(), 4), np.pi / 2, 300.0)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("simulated")
+
+    monkeypatch.setattr(sp_mod, "simulate", refuse)
+    sp = spillover(m, 60)
+    assert sp.terminal_error_planned < 1e-9
+    assert sp.energy_unmodelled < 1e-30

@@ -18,12 +18,14 @@ respects every limit:
 
 from __future__ import annotations
 
+import math
+
 from . import _validate as val
 from .errors import PrecisionError
 from .model import HubBeam
 from .steer import DEFAULT_BUDGET, Maneuver, predicted_plan_seconds, rest_to_rest
 
-__all__ = ["fastest_slew", "peaks", "rigid_lower_bound"]
+__all__ = ["fastest_slew", "on_grid", "peaks", "rigid_lower_bound"]
 
 
 _PEAKS = {
@@ -92,6 +94,7 @@ def fastest_slew(
     max_acceleration: float | None = None,
     duration_tol: float = 1e-3,
     max_duration: float = 1e4,
+    time_step: float | None = None,
     **kwargs,
 ) -> Maneuver:
     """The shortest rest-to-rest slew by ``angle`` whose plan respects the given limits.
@@ -110,6 +113,10 @@ def fastest_slew(
         Relative accuracy of the duration found, in (0, 1). Default 1e-3.
     max_duration : float, optional
         The longest slew considered [s].
+    time_step : float, optional
+        The drive's time grid [s] (e.g. 0.001): the duration is rounded up to a multiple of
+        it (the peaks fall as the slew gets slower, so the limits still hold; they are
+        checked again on the rounded plan).
     **kwargs
         Passed to :func:`hubbeam.rest_to_rest` (``trajectory``, ``rtol``, ``precision``).
         With ``trajectory=hubbeam.optimal.Optimal(...)`` the limits are imposed inside the
@@ -152,19 +159,69 @@ def fastest_slew(
     if not tol < 1.0:
         raise ValueError(f"duration_tol must lie in (0, 1), got {duration_tol!r}")
     t_max = val.positive_float("max_duration", max_duration)
+    step = None if time_step is None else val.positive_float("time_step", time_step)
+    if step is not None and step > t_max:
+        raise ValueError(f"time_step={step:g} s is longer than max_duration={t_max:g} s")
     _refuse_unreachable(model, a, limits, t_max, kwargs.get("budget", DEFAULT_BUDGET))
     from .optimal import Optimal
 
     if isinstance(kwargs.get("trajectory"), Optimal):
-        return _fastest_optimal(model, a, limits, tol, t_max, kwargs)
+        family = kwargs["trajectory"]
+        best = _fastest_optimal(model, a, limits, tol, t_max, dict(kwargs))
+        if step is None:
+            return best
+        kwargs = {**kwargs, "trajectory": family}
+        return _on_grid(model, a, best, step, t_max, limits, kwargs, best.trajectory)
+    best = _fastest_fixed(model, a, limits, tol, t_max, kwargs)
+    return best if step is None else _on_grid(model, a, best, step, t_max, limits, kwargs)
+
+
+def on_grid(duration: float, time_step: float) -> float:
+    """``duration`` rounded up to a multiple of ``time_step`` (exact multiples kept)."""
+    k = math.ceil(duration / time_step - 1e-9)
+    return max(k, 1) * time_step
+
+
+def _on_grid(model, angle, best, step, t_max, limits, kwargs, family=None) -> Maneuver:
+    """The plan at ``best``'s duration rounded up to the grid (a step more if it must)."""
+    duration = on_grid(best.duration, step)
+    if duration == best.duration:
+        return best
+    opts = dict(kwargs)
+    if family is not None:
+        opts["trajectory"] = family
+    for _ in range(8):
+        if duration > t_max * (1 + 1e-12):
+            break
+        try:
+            m = rest_to_rest(model, angle, duration, **opts)
+        except PrecisionError:
+            m = None
+        if m is not None:
+            p = peaks(m, tuple(limits))
+            if all(p[k] <= v for k, v in limits.items()):
+                return m
+        duration += step
+    names = ", ".join(f"{_PEAKS[k][0]}={v:g}" for k, v in limits.items())
+    raise ValueError(
+        f"no slew on the {step:g} s grid up to max_duration={t_max:g} s meets {names}"
+    )
+
+
+def _fastest_fixed(model, a, limits, tol, t_max, kwargs) -> Maneuver:
+    """:func:`fastest_slew` for a fixed family: bisection on the duration."""
+
+    last: dict[str, float] = {}
 
     def feasible(duration: float) -> Maneuver | None:
         """The verified plan if it meets the limits, else None (also if it cannot be verified)."""
+        last.clear()
         try:
             m = rest_to_rest(model, a, duration, **kwargs)
         except PrecisionError:
             return None  # too fast to verify: treated as infeasible
         p = peaks(m, tuple(limits))
+        last.update(p)
         return m if all(p[k] <= v for k, v in limits.items()) else None
 
     # bracket: hi feasible, lo infeasible
@@ -176,6 +233,15 @@ def fastest_slew(
         if hi >= t_max:
             names = ", ".join(f"{_PEAKS[k][0]}={v:g}" for k, v in limits.items())
             raise ValueError(f"no slew of up to max_duration={t_max:g} s meets {names}")
+        need = _refuse_beyond(model, hi, last, limits, t_max, kwargs.get("budget", DEFAULT_BUDGET))
+        if need is not None and need > 2.0 * hi:  # jump to the quasi-static prediction
+            guess = min(1.03 * need, t_max)
+            best = feasible(guess)
+            if best is not None:
+                hi, below = guess, 0.97 * need
+                if below > lo and feasible(below) is None:
+                    lo = below
+                break
         hi = min(2.0 * hi, t_max)
         best = feasible(hi)
     if lo is None:
@@ -195,6 +261,42 @@ def fastest_slew(
         else:
             lo = mid
     return best
+
+
+#: A slew this many periods of the first mode long is quasi-static: its peaks scale like
+#: ``duration^-2`` (the inertial load of a rigid slew), which predicts the duration a limit
+#: needs.
+QUASI_STATIC_PERIODS = 20.0
+
+
+def _refuse_beyond(model, duration, found, limits, t_max, budget) -> float | None:
+    """The duration the limits need, predicted from a quasi-static slew; refuse at once
+    limits that need more than ``t_max`` or than the planning budget allows.
+
+    Beyond :data:`QUASI_STATIC_PERIODS` periods of the first mode the peaks ``found`` of a
+    plan of ``duration`` fall like ``duration^-2``; the duration a limit needs is then
+    ``duration sqrt(peak / limit)`` (None when the slew is not yet quasi-static). Beyond
+    ``2 t_max``, or when the about 8 plans of the search at that duration are predicted to
+    exceed ``budget`` seconds, no longer slew is searched.
+    """
+    if not found or duration * float(model.omega.min()) < 2 * math.pi * QUASI_STATIC_PERIODS:
+        return None
+    need = max(duration * math.sqrt(found[k] / v) for k, v in limits.items())
+    names = ", ".join(f"{_PEAKS[k][0]}={v:g}" for k, v in limits.items())
+    if need > 2.0 * t_max:
+        raise ValueError(
+            f"{names} would need a slew of about {need:.3g} s (the peaks of a {duration:.3g} s "
+            f"slew fall like duration^-2), beyond max_duration={t_max:g} s: raise the limits "
+            "or max_duration"
+        )
+    cost = 8 * predicted_plan_seconds(model.n_modes, float(model.omega.max()), min(need, t_max))
+    if budget is not None and cost > float(budget):
+        raise ValueError(
+            f"{names} would need a slew of about {need:.3g} s, whose search is predicted to "
+            f"take about {cost:.0f} s, more than budget={float(budget):g} s: raise the limits, "
+            "or the budget (budget=None, or hubbeam --max-seconds)"
+        )
+    return need
 
 
 def _fastest_optimal(

@@ -4,10 +4,27 @@ A plan is exact for the N modes of its model. The real beam has more; :func:`spi
 applies the planned control to a truth model of the same beam with ``truth_modes`` modes
 (the unmodelled ones at rest at the start) using the independent simulator, and reports
 the vibration left after the maneuver.
+
+For a plan whose control is one polynomial on ``[t0, t1]`` (the paper's plan, the robust
+polynomial; :class:`hubbeam.Maneuver` holds it as a Chebyshev series) the final state is
+computed in closed form per mode, so that the cost does not grow with the duration: with
+``x = 2 (s - t0) / T - 1``, ``alpha = omega T / 2`` and ``v = p(x)`` of degree ``d``,
+
+    int_{t0}^{t1} e^{-i omega (t1 - s)} v(s) ds = (T/2) int_{-1}^{1} e^{i alpha (x - 1)} p(x) dx,
+
+which is ``(T/2) sum_k (-1)^k [e^{i alpha (x - 1)} p^(k)(x)]_{-1}^{1} / (i alpha)^{k+1}`` (a
+finite sum, integrating by parts) when ``alpha > 2 d^2 + 100`` (then its terms fall at least
+geometrically, by Markov's inequality), and one Gauss-Legendre rule of
+``alpha + d / 2 + 40`` nodes otherwise (exact to rounding for the polynomial times an
+exponential of that frequency). The rigid mode is integrated exactly (Chebyshev
+antiderivatives). The phase ``omega T`` is formed in float64 (a relative error of about
+``1e-16 omega T`` in the rotation of the start state's part). Other plans go through the
+independent simulator.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,8 +118,10 @@ def spillover(maneuver, truth_modes: int | None = None) -> Spillover:
     brk = getattr(maneuver, "breakpoints", None)  # kinks of a shaped control: panel edges
     if brk is not None:
         brk = np.clip(np.asarray(brk, dtype=float), maneuver.t0, maneuver.t1)
-    sim = simulate(truth, maneuver.control, x0, (maneuver.t0, maneuver.t1), breakpoints=brk)
-    x = np.asarray(sim.x_final)
+    x = polynomial_final_state(maneuver, truth, x0)
+    if x is None:
+        sim = simulate(truth, maneuver.control, x0, (maneuver.t0, maneuver.t1), breakpoints=brk)
+        x = np.asarray(sim.x_final)
     xi, eta = x[2::2], x[3::2]
     amp = np.hypot(xi, eta) / truth.omega
     modes = truth.modes
@@ -124,3 +143,59 @@ def _embed(x: np.ndarray, n_states: int) -> np.ndarray:
     out = np.zeros(n_states)
     out[: x.size] = x
     return out
+
+
+def _chebyshev_control(maneuver) -> np.ndarray | None:
+    """The Chebyshev coefficients of a plan's control on ``[t0, t1]`` if it is one
+    polynomial there (a :class:`hubbeam.Maneuver` with no oscillating parts), else None."""
+    series = getattr(maneuver, "_control", None)
+    rigid = getattr(series, "rigid", None)
+    if rigid is None or getattr(series, "modal", None) is not None:
+        return None
+    if (series.t0, series.t1) != (maneuver.t0, maneuver.t1):
+        return None
+    return np.asarray(rigid, dtype=float)[:, 0]
+
+
+def polynomial_final_state(maneuver, truth: HubBeam, x0: np.ndarray) -> np.ndarray | None:
+    """The state of ``truth`` at ``t1`` under a polynomial plan's control, in closed form
+    per mode (module docstring); None if the plan's control is not one polynomial."""
+    from scipy.special import roots_legendre
+
+    c = _chebyshev_control(maneuver)
+    if c is None:
+        return None
+    cheb = np.polynomial.chebyshev
+    T = maneuver.t1 - maneuver.t0
+    d = max(c.size - 1, 0)
+    x = np.array(x0, dtype=float)
+    # rigid mode: eta_0 += int v, theta += eta_0 T + int (t1 - s) v ds (exact antiderivatives)
+    v_int = cheb.chebint(c, lbnd=-1) * (T / 2)  # int_{t0}^{s} v, as a series in x
+    v_int2 = cheb.chebint(v_int, lbnd=-1) * (T / 2)
+    x[0] = x[0] + x[1] * T + float(cheb.chebval(1.0, v_int2))
+    x[1] = x[1] + float(cheb.chebval(1.0, v_int))
+    # derivatives of p at the ends, once for every mode
+    ders = [c]
+    for _ in range(d):
+        ders.append(cheb.chebder(ders[-1]))
+    at_p1 = np.array([cheb.chebval(1.0, q) for q in ders])
+    at_m1 = np.array([cheb.chebval(-1.0, q) for q in ders])
+    w, b = truth.omega, truth.b
+    z = x[2::2] + 1j * x[3::2]
+    integral = np.empty(w.size, dtype=complex)
+    for j, wj in enumerate(w):
+        alpha = 0.5 * wj * T
+        if alpha > 2.0 * d * d + 100.0:
+            k = np.arange(d + 1)
+            inv = (-1.0) ** k / (1j * alpha) ** (k + 1)
+            integral[j] = np.sum(inv * (at_p1 - np.exp(-2j * alpha) * at_m1))
+        else:
+            n = math.ceil(alpha + d / 2) + 40
+            nodes, weights = roots_legendre(n)
+            integral[j] = np.sum(
+                weights * np.exp(1j * alpha * (nodes - 1.0)) * cheb.chebval(nodes, c)
+            )
+    # z' = -i omega z + i b v  =>  z(t1) = e^{-i omega T} z(t0) + i b int e^{-i omega (t1 - s)} v
+    z1 = np.exp(-1j * w * T) * z + 1j * b * (T / 2) * integral
+    x[2::2], x[3::2] = z1.real, z1.imag
+    return x
