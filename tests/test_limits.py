@@ -150,3 +150,36 @@ def test_optimal_family_is_faster_within_the_same_torque():
     # and a rigid body of the arm's inertia needs at least 2 sqrt(J angle / tau) (bang-bang)
     rigid = 2 * np.sqrt(lab_arm().total_inertia * (np.pi / 2) / 1.0)
     assert m.duration >= rigid
+
+
+# -- the drive's time grid and early refusals ----------------------------------------------
+
+
+def test_time_step_rounds_the_duration_up_to_the_grid():
+    import math
+
+    from hubbeam import HubBeam, fastest_slew, lab_arm
+
+    model = HubBeam(lab_arm(), 3)
+    free = fastest_slew(model, math.pi / 2, max_torque=2.0)
+    grid = fastest_slew(model, math.pi / 2, max_torque=2.0, time_step=0.001)
+    k = round(grid.duration / 0.001)
+    assert grid.duration == k * 0.001
+    assert free.duration <= grid.duration < free.duration + 0.001 + 1e-12
+    assert grid.peak_torque <= 2.0
+
+
+def test_limits_needing_more_than_max_duration_are_refused_before_searching():
+    import math
+
+    import pytest
+
+    from hubbeam import HubBeam, fastest_slew, lab_arm
+
+    model = HubBeam(lab_arm(), 4)
+    with pytest.raises(ValueError, match="max_duration"):
+        fastest_slew(model, math.pi / 2, max_tip_deflection=1e-12)
+    with pytest.raises(ValueError, match="max_duration"):
+        fastest_slew(model, math.pi / 2, max_torque=1e-6, max_duration=100.0)
+    with pytest.raises(ValueError, match="time_step"):
+        fastest_slew(model, math.pi / 2, max_torque=2.0, time_step=1e5)

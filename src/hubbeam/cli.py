@@ -1130,6 +1130,13 @@ def _export(args: argparse.Namespace, progress: Progress) -> int:
     if thickness is None and args.beam is not None:
         load_beam(args.beam)  # checked like any beam file
         thickness = _section_thickness(args.beam)
+    if thickness is None:  # the section of the beam the maneuver was planned for, if known
+        given = record.document.get("inputs", {}).get("beam_file")
+        lab = lab_arm()
+        if given is None and (record.beam.EI, record.beam.rho) == (lab.EI, lab.rho):
+            thickness = _section_thickness(None)
+        elif isinstance(given, str) and Path(given).is_file():
+            thickness = _section_thickness(given)
     steps = (record.t1 - record.t0) * args.rate
     if steps > 20_000_000:
         raise UsageError(
