@@ -26,7 +26,6 @@ The accuracy of a replayed export against the rate is measured in ``docs/drive.m
 from __future__ import annotations
 
 import csv
-import io as _io
 import json
 import math
 from collections.abc import Callable
@@ -235,13 +234,12 @@ def _float(x: float) -> str:
 def write_csv(path: str | Path, samples: DriveSamples, *, force: bool = False) -> Path:
     """A header row of column names, then one row per sample (full precision)."""
     p = _target(path, force)
-    buf = _io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(samples.names)
-    for row in samples.table():
-        writer.writerow([repr(float(x)) for x in row])
-    with atomic_path(p) as tmp:
-        tmp.write_text(buf.getvalue(), encoding="utf-8")
+    table = samples.table()
+    with atomic_path(p) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(samples.names)
+        for a in range(0, table.shape[0], _CHUNK):
+            writer.writerows([repr(float(x)) for x in row] for row in table[a : a + _CHUNK])
     return p
 
 
@@ -329,20 +327,15 @@ def write_ros2(
         "points:",
     ]
     cols = (samples.theta, samples.theta_dot, samples.v, samples.torque)
-    for k in range(samples.t.size):
-        sec, ns = _duration(k, samples.rate)
-        pos, vel, acc, eff = (_float(float(c[k])) for c in cols)
-        lines += [
-            f"- positions: [{pos}]",
-            f"  velocities: [{vel}]",
-            f"  accelerations: [{acc}]",
-            f"  effort: [{eff}]",
-            "  time_from_start:",
-            f"    sec: {sec}",
-            f"    nanosec: {ns}",
-        ]
-    with atomic_path(p) as tmp:
-        tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with atomic_path(p) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        fh.write("\n".join(lines) + "\n")
+        for k in range(samples.t.size):
+            sec, ns = _duration(k, samples.rate)
+            pos, vel, acc, eff = (_float(float(c[k])) for c in cols)
+            fh.write(
+                f"- positions: [{pos}]\n  velocities: [{vel}]\n  accelerations: [{acc}]\n"
+                f"  effort: [{eff}]\n  time_from_start:\n    sec: {sec}\n    nanosec: {ns}\n"
+            )
     return p
 
 

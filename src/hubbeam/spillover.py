@@ -14,9 +14,9 @@ computed in closed form per mode, so that the cost does not grow with the durati
 
 which is ``(T/2) sum_k (-1)^k [e^{i alpha (x - 1)} p^(k)(x)]_{-1}^{1} / (i alpha)^{k+1}`` (a
 finite sum, integrating by parts) when ``alpha > 2 d^2 + 100`` (then its terms fall at least
-geometrically, by Markov's inequality), and one Gauss-Legendre rule of
-``alpha + d / 2 + 40`` nodes otherwise (exact to rounding for the polynomial times an
-exponential of that frequency). The rigid mode is integrated exactly (Chebyshev
+geometrically, by Markov's inequality), and a composite 16-point Gauss-Legendre rule with
+panels of at most 4 radians of phase or polynomial wiggle (``(alpha + d) / 4`` panels)
+otherwise, accurate to rounding. The rigid mode is integrated exactly (Chebyshev
 antiderivatives). The phase ``omega T`` is formed in float64 (a relative error of about
 ``1e-16 omega T`` in the rotation of the start state's part). Other plans go through the
 independent simulator.
@@ -157,10 +157,16 @@ def _chebyshev_control(maneuver) -> np.ndarray | None:
     return np.asarray(rigid, dtype=float)[:, 0]
 
 
+#: Largest work (polynomial terms evaluated) of the quadrature branch of the closed form;
+#: beyond it (plans of high degree on slow modes) the simulator is cheaper.
+MAX_QUADRATURE_WORK = 2e8
+
+
 def polynomial_final_state(maneuver, truth: HubBeam, x0: np.ndarray) -> np.ndarray | None:
     """The state of ``truth`` at ``t1`` under a polynomial plan's control, in closed form
-    per mode (module docstring); None if the plan's control is not one polynomial."""
-    from scipy.special import roots_legendre
+    per mode (module docstring); None if the plan's control is not one polynomial (or the
+    quadrature branch would cost more than :data:`MAX_QUADRATURE_WORK`)."""
+    from .numerics import gauss_legendre
 
     c = _chebyshev_control(maneuver)
     if c is None:
@@ -174,28 +180,33 @@ def polynomial_final_state(maneuver, truth: HubBeam, x0: np.ndarray) -> np.ndarr
     v_int2 = cheb.chebint(v_int, lbnd=-1) * (T / 2)
     x[0] = x[0] + x[1] * T + float(cheb.chebval(1.0, v_int2))
     x[1] = x[1] + float(cheb.chebval(1.0, v_int))
-    # derivatives of p at the ends, once for every mode
-    ders = [c]
-    for _ in range(d):
-        ders.append(cheb.chebder(ders[-1]))
-    at_p1 = np.array([cheb.chebval(1.0, q) for q in ders])
-    at_m1 = np.array([cheb.chebval(-1.0, q) for q in ders])
     w, b = truth.omega, truth.b
+    alphas = 0.5 * w * T
+    by_quadrature = alphas <= 2.0 * d * d + 100.0
+    if 16.0 * d * float(np.sum(alphas[by_quadrature] + d)) > MAX_QUADRATURE_WORK:
+        return None  # the simulator is cheaper for this plan
     z = x[2::2] + 1j * x[3::2]
     integral = np.empty(w.size, dtype=complex)
     for j, wj in enumerate(w):
         alpha = 0.5 * wj * T
         if alpha > 2.0 * d * d + 100.0:
-            k = np.arange(d + 1)
-            inv = (-1.0) ** k / (1j * alpha) ** (k + 1)
-            integral[j] = np.sum(inv * (at_p1 - np.exp(-2j * alpha) * at_m1))
+            # sum_k (-1)^k [e^{i alpha (x - 1)} p^(k)]_{-1}^{1} / (i alpha)^{k+1}, with the
+            # k-th derivative carried as p^(k) / alpha^k (no overflow: each step shrinks it)
+            q, total, phase = c, 0.0j, np.exp(-2j * alpha)
+            for k in range(d + 1):
+                ends = cheb.chebval(1.0, q) - phase * cheb.chebval(-1.0, q)
+                total += (-1.0) ** k * ends / (1j**k * (1j * alpha))
+                if k < d:
+                    q = cheb.chebder(q) / alpha
+            integral[j] = total
         else:
-            n = math.ceil(alpha + d / 2) + 40
-            nodes, weights = roots_legendre(n)
+            panels = math.ceil((alpha + d) / 4.0) + 1  # at most 4 rad of phase or wiggle
+            nodes, weights = gauss_legendre(np.linspace(-1.0, 1.0, panels + 1), 16)
+            nodes, weights = nodes.ravel(), weights.ravel()
             integral[j] = np.sum(
                 weights * np.exp(1j * alpha * (nodes - 1.0)) * cheb.chebval(nodes, c)
             )
     # z' = -i omega z + i b v  =>  z(t1) = e^{-i omega T} z(t0) + i b int e^{-i omega (t1 - s)} v
     z1 = np.exp(-1j * w * T) * z + 1j * b * (T / 2) * integral
     x[2::2], x[3::2] = z1.real, z1.imag
-    return x
+    return x if np.all(np.isfinite(x)) else None
