@@ -64,7 +64,7 @@ def test_feedback_recovers_what_the_feedforward_misses(plan):
     assert r.open_loop_peak_tip_error_after > 0.05
     assert r.settled and r.peak_tip_error_after <= 1e-3
     # the open loop is the planned torque itself, replayed
-    np.testing.assert_allclose(r.open.torque[: 2001], plan.sample(1000).torque, rtol=0, atol=0)
+    np.testing.assert_allclose(r.open.torque[:2001], plan.sample(1000).torque, rtol=0, atol=0)
 
 
 def test_saturation_bounds_the_torque(plan):
