@@ -1,64 +1,225 @@
-"""The nonlinear model: invariants of its free motion, its linear limit, and the miss rate."""
+"""The consistent nonlinear model: invariants, the rotating cantilever, an element model."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
+from nonlinear_fem import angle_miss, reduced
 
-from hubbeam import HubBeam, lab_arm, rest_to_rest
-from hubbeam.nonlinear import nonlinear_miss, simulate_nonlinear
+from hubbeam import Beam, HubBeam, lab_arm, rest_to_rest
+from hubbeam.nonlinear import (
+    NonlinearModel,
+    _run,
+    nonlinear_check,
+    nonlinear_miss,
+    simulate_nonlinear,
+    spinning_frequencies,
+)
 
 MODEL = HubBeam(lab_arm(), 3)
+ZERO = lambda t: np.zeros_like(t)  # noqa: E731
 
 
-def invariants(model: HubBeam, x: np.ndarray) -> tuple[float, float]:
-    """Angular momentum and energy from the Lagrangian of docs/theory.md section 1.3 (free hub)."""
-    _theta, rate, q, qd = model.physical(x)
-    rho, b, j = model.rho, model.b, model.beam.total_inertia
-    momentum = (j + rho * q @ q) * rate - rho * b @ qd
-    kinetic = 0.5 * (j + rho * q @ q) * rate**2 - rho * rate * (b @ qd) + 0.5 * rho * qd @ qd
-    potential = 0.5 * rho * np.sum(model.omega**2 * q**2)
-    return float(momentum), float(kinetic + potential)
+def field_invariants(model: HubBeam, x: np.ndarray) -> tuple[float, float]:
+    """Angular momentum and energy from the deflection field itself (docs/theory.md 10.6).
+
+    ``T = J0 th'^2/2 + (rho/2) int [((x+d) th' + w_t)^2 + th'^2 w^2] - (th'^2/2) int Q w_x^2``,
+    ``V = (EI/2) int w_xx^2``, by Gauss quadrature of the synthesized field.
+    """
+    beam = model.beam
+    l, d, rho = beam.length, beam.offset, beam.rho
+    g, wg = np.polynomial.legendre.leggauss(40)
+    s = 0.5 * l * (g + 1.0)
+    ws = 0.5 * l * wg
+    _, rate, q, qd = model.physical(x)
+    n = model.n_modes
+    w = q @ beam.shapes(n, s)
+    wt = qd @ beam.shapes(n, s)
+    wx = q @ beam.shapes(n, s, 1)
+    wxx = q @ beam.shapes(n, s, 2)
+    Q = 0.5 * rho * ((l + d) ** 2 - (s + d) ** 2)
+    j0 = beam.hub_inertia
+    # momentum: dT/d theta'
+    p = j0 * rate + ws @ (rho * ((s + d) * ((s + d) * rate + wt) + rate * w**2) - rate * Q * wx**2)
+    kin = 0.5 * j0 * rate**2 + 0.5 * ws @ (rho * (((s + d) * rate + wt) ** 2 + rate**2 * w**2))
+    kin -= 0.5 * rate**2 * (ws @ (Q * wx**2))
+    pot = 0.5 * beam.EI * (ws @ wxx**2)
+    return float(p), float(kin + pot)
 
 
 def test_free_motion_conserves_momentum_and_energy():
-    """With no torque a spinning, vibrating beam keeps its angular momentum and energy."""
+    """No torque: a spinning, vibrating arm keeps its angular momentum and its energy."""
     x0 = MODEL.state(0.0, 3.0, [5e-3, -1e-3, 2e-4], [0.1, 0.0, -0.05])
-    x1 = simulate_nonlinear(MODEL, lambda t: np.zeros_like(t), x0, (0.0, 1.5))
-    h0, e0 = invariants(MODEL, x0)
-    h1, e1 = invariants(MODEL, x1)
+    x1 = simulate_nonlinear(MODEL, ZERO, x0, (0.0, 1.5))
+    h0, e0 = field_invariants(MODEL, x0)
+    h1, e1 = field_invariants(MODEL, x1)
     assert h1 == pytest.approx(h0, rel=1e-9)
     assert e1 == pytest.approx(e0, rel=1e-9)
-    # and the beam did move (the check is not vacuous)
-    assert not np.allclose(x1[2:], x0[2:])
+    assert not np.allclose(x1[2:], x0[2:])  # the beam did move
+    assert not np.isclose(x1[1], x0[1], rtol=1e-6)  # and the hub's rate with it
+
+
+def test_damping_keeps_momentum_and_dissipates():
+    """Modal damping is internal: the momentum stays, the energy falls."""
+    nm = NonlinearModel.of(MODEL)
+    nm = dataclasses.replace(nm, zeta=np.array([0.05, 0.02, 0.01]))
+    x0 = MODEL.state(0.0, 3.0, [5e-3, -1e-3, 2e-4], [0.1, 0.0, -0.05])
+    x1 = _run(nm, ZERO, x0, 0.0, 1.5, "torque", 1e-11, None)
+    h0, e0 = field_invariants(MODEL, x0)
+    h1, e1 = field_invariants(MODEL, x1)
+    assert h1 == pytest.approx(h0, rel=1e-9)
+    assert e1 < e0 - 1e-3 * abs(e0)
+
+
+def test_damped_modes_with_the_hub_held():
+    """Servo at rest: each mode is a damped oscillator, ``q = e^{-z w t}(cos w_d t + ...)``."""
+    zeta = np.array([0.05, 0.02, 0.01])
+    nm = dataclasses.replace(NonlinearModel.of(MODEL), zeta=zeta)
+    q0 = np.array([1e-3, -2e-4, 5e-5])
+    x0 = MODEL.state(0.0, 0.0, q0)
+    held = lambda t: np.zeros((3, *np.shape(t)))  # noqa: E731
+    t = 0.7
+    x1 = _run(nm, held, x0, 0.0, t, "servo", 1e-12, None)
+    w = MODEL.omega
+    wd = w * np.sqrt(1 - zeta**2)
+    q = q0 * np.exp(-zeta * w * t) * (np.cos(wd * t) + zeta * w / wd * np.sin(wd * t))
+    _, _, q1, _ = MODEL.physical(x1)
+    np.testing.assert_allclose(q1, q, rtol=1e-8, atol=1e-13)
+
+
+# Hodges and Rutkowski (AIAA J. 19, 1981, 1459-1466, table 1; also Wright, Smith, Thresher and
+# Wang, J. Appl. Mech. 49, 1982, 197-202): first flapwise frequency of a uniform rotating
+# cantilever without hub offset, sqrt(rho l^4 / EI) omega, at rotation speeds lambda. In the
+# plane of rotation the softening takes lambda^2 off omega^2 (the in-plane frequency is
+# sqrt(omega_flap^2 - lambda^2)).
+CANTILEVER = {1: 3.6816, 2: 4.1373, 3: 4.7973, 4: 5.5850, 5: 6.4495, 10: 11.2023, 12: 13.1702}
+
+
+@pytest.mark.parametrize("lam", sorted(CANTILEVER))
+def test_rotating_cantilever_against_the_classical_table(lam):
+    model = HubBeam(Beam(length=1.0, EI=1.0, rho=1.0), 12)
+    w = spinning_frequencies(model, lam)[0]
+    assert np.sqrt(w**2 + lam**2) == pytest.approx(CANTILEVER[lam], abs=1.5e-4)
+
+
+def test_southwell_coefficient():
+    """Slow spin: omega^2 = omega_0^2 + (K - 1) rate^2 with the classical K_1 = 1.193."""
+    model = HubBeam(Beam(length=1.0, EI=1.0, rho=1.0), 6)
+    r = 1e-2
+    k = (spinning_frequencies(model, r)[0] ** 2 - model.omega[0] ** 2) / r**2 + 1
+    assert k == pytest.approx(1.193, abs=5e-4)
+
+
+def test_lab_arm_frequency_shift_at_the_default_peak_rate():
+    """152 deg/s: +0.21% with both terms; the softening alone gave -0.83%."""
+    model = HubBeam(lab_arm(), 4)
+    rate = np.radians(152.0)
+    both = spinning_frequencies(model, rate)[0] / model.omega[0] - 1
+    soft = spinning_frequencies(model, rate, "softening")[0] / model.omega[0] - 1
+    assert both == pytest.approx(0.0021, abs=0.00006)
+    assert soft == pytest.approx(-0.0083, abs=0.0001)
+
+
+def test_lab_arm_miss_against_an_element_model():
+    """3 modes, 90 deg in 2 s, torque open loop: +2.6e-5 rad; an element model agrees."""
+    plan = rest_to_rest(MODEL, np.pi / 2, 2.0)
+    miss = nonlinear_miss(plan, "torque")
+    fem = angle_miss(plan, 3)
+    assert miss.angle_error == pytest.approx(2.6e-5, rel=0.02)
+    assert miss.angle_error == pytest.approx(fem, rel=1e-3)
+    soft = nonlinear_miss(plan, "torque", "softening").angle_error
+    assert soft == pytest.approx(-1.05e-4, rel=0.01)
+
+
+def test_element_model_frequencies_and_tension():
+    """The element model is a different discretization of the same arm (not a copy)."""
+    w, _, _, _, _ = reduced(lab_arm(), 3)
+    np.testing.assert_allclose(w, MODEL.omega, rtol=3e-6)
+
+
+def test_default_slew_with_a_servo():
+    """The default slew, hub angle imposed: 2.4e-5 m of tip vibration against a 21 mm peak."""
+    plan = rest_to_rest(HubBeam(lab_arm(), 4), np.pi / 2, 2.0)
+    miss = nonlinear_miss(plan, "servo")
+    assert miss.tip_vibration == pytest.approx(2.4e-5, rel=0.03)
+    assert abs(miss.angle_error) < 1e-12
+    check = nonlinear_check(plan)
+    assert check.within, check.reasons
+    assert check.peak_tip_deflection == pytest.approx(0.021, rel=0.01)
 
 
 def test_miss_grows_like_the_square_of_the_angle():
-    """Neglected terms are theta'^2 q: cubic in the slew, so the relative miss ~ angle^2."""
+    """The neglected terms are theta'^2 q: cubic in the slew, the relative miss ~ angle^2."""
     angles = np.pi / 2 / 2.0 ** np.arange(4)
     misses = [nonlinear_miss(rest_to_rest(MODEL, a, 2.0)).terminal_error for a in angles]
     slope = np.polyfit(np.log(angles), np.log(misses), 1)[0]
     assert slope == pytest.approx(2.0, abs=0.05)
-    assert misses[0] < 1e-3  # a quarter turn in 2 s: the linear plan is still good
 
 
 def test_linear_limit_agrees_with_the_linear_plan():
-    """A tiny slew: the nonlinear model lands where the linear plan says (to angle^2)."""
     m = rest_to_rest(MODEL, 1e-4, 2.0)
-    miss = nonlinear_miss(m)
-    assert miss.terminal_error < 1e-9
-    assert abs(miss.angle_error) < 1e-14
+    for hub in ("torque", "servo"):
+        miss = nonlinear_miss(m, hub)
+        assert miss.terminal_error < 1e-9
+        assert abs(miss.angle_error) < 1e-14
 
 
-def test_needs_the_hub_inertia():
-    from hubbeam import Beam
+def test_flagged_plans():
+    """The issue's examples: a steel ruler bent by 22% of its length, the lab arm in 0.05 s."""
+    ruler = Beam.from_material(
+        length=0.3, E=200e9, density=7850.0, width=0.025, thickness=0.0008, hub_inertia=0.01
+    )
+    plan = rest_to_rest(HubBeam(ruler, 2), np.pi / 2, 0.2)
+    check = nonlinear_check(plan)
+    assert not check.within
+    assert check.deflection_ratio > 0.2
+    assert any("small-deflection" in r for r in check.reasons)
+    fast = rest_to_rest(HubBeam(lab_arm(), 4), np.pi / 2, 0.05)
+    check = nonlinear_check(fast)
+    assert not check.within
+    assert check.deflection_ratio > 10
 
+
+def test_needs_the_hub_inertia_for_a_torque():
     model = HubBeam(Beam(length=1.0, EI=1.0, rho=1.0), 2)
     with pytest.raises(ValueError, match="hub_inertia"):
-        simulate_nonlinear(model, lambda t: np.zeros_like(t), np.zeros(6), (0.0, 1.0))
+        simulate_nonlinear(model, ZERO, np.zeros(6), (0.0, 1.0))
+    held = lambda t: np.zeros((3, *np.shape(t)))  # noqa: E731
+    x = simulate_nonlinear(model, held, np.zeros(6), (0.0, 1.0), hub="servo")
+    assert np.all(x == 0)
+
+
+def test_needs_shapes():
+    model = HubBeam.from_modal([1.0, 2.0], [0.5, 0.2], hub_inertia=1.0)
+    with pytest.raises(ValueError, match="shapes"):
+        NonlinearModel.of(model)
 
 
 @pytest.mark.parametrize("span", [(0.0, np.inf), (0.0, 1.0, 2.0), (1.0, 0.0), "ab"])
 def test_bad_t_span(span):
     with pytest.raises(ValueError, match="t_span"):
-        simulate_nonlinear(MODEL, lambda t: np.zeros_like(t), np.zeros(MODEL.n_states), span)
+        simulate_nonlinear(MODEL, ZERO, np.zeros(MODEL.n_states), span)
+
+
+@pytest.mark.parametrize(("arg", "value"), [("hub", "motor"), ("terms", "all")])
+def test_bad_options(arg, value):
+    with pytest.raises(ValueError, match=arg):
+        simulate_nonlinear(MODEL, ZERO, np.zeros(MODEL.n_states), (0.0, 1.0), **{arg: value})
+
+
+HAS_TIP = "tip_mass" in {f.name for f in dataclasses.fields(Beam)}
+
+
+@pytest.mark.skipif(not HAS_TIP, reason="Beam has no tip_mass/tip_inertia yet")
+def test_tip_body_against_an_element_model():
+    """With a payload the miss still matches the element model that carries the tip body."""
+    beam = dataclasses.replace(lab_arm(), tip_mass=0.1, tip_inertia=1e-4)
+    model = HubBeam(beam, 3)
+    w, _, _, _, _ = reduced(beam, 3, tip_mass=0.1, tip_inertia=1e-4)
+    np.testing.assert_allclose(model.omega, w, rtol=1e-5)
+    rate = np.radians(152.0)
+    nm = NonlinearModel.of(model)
+    assert nm.inertia == pytest.approx(beam.total_inertia, rel=1e-12)
+    assert spinning_frequencies(model, rate)[0] > 0

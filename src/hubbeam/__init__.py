@@ -65,6 +65,10 @@ _EXPORTS: dict[str, str] = {
     "NonlinearMiss": "nonlinear",
     "nonlinear_miss": "nonlinear",
     "simulate_nonlinear": "nonlinear",
+    "NonlinearCheck": "nonlinear",
+    "nonlinear_check": "nonlinear",
+    "spinning_frequencies": "nonlinear",
+    "nonlinear_steer": "nonlinear_steer",
     "fastest_slew": "limits",
     # baselines
     "MinimumEnergyControl": "gramian",

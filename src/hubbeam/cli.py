@@ -39,6 +39,7 @@ from .io import (
     atomic_write_text,
     check_output_directory,
     maneuver_document,
+    nonlinear_document,
     output_directory,
     read_state,
     sample_maneuver,
@@ -321,6 +322,12 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         metavar="M",
         help="instead of --time: keep the tip deflection within M [m]",
     )
+    p.add_argument(
+        "--nonlinear",
+        action="store_true",
+        help="correct the plan so that the consistent nonlinear arm (hub on an ideal servo) "
+        "also ends at rest (hubbeam.nonlinear_steer)",
+    )
     _common(p)
     p.set_defaults(func=_slew)
 
@@ -544,6 +551,11 @@ def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
         "--animate", action="store_true", help=f"also write {ANIMATION}, an animation of the beam"
     )
     p.add_argument(
+        "--accept-nonlinear",
+        action="store_true",
+        help="exit 0 even when the plan crosses a nonlinear threshold (docs/theory.md 10.7)",
+    )
+    p.add_argument(
         "--max-seconds",
         type=_positive,
         default=DEFAULT_BUDGET,
@@ -605,6 +617,11 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
         label = f"planning and verifying ({args.modes} modes)"
         plan = functools.partial(rest_to_rest, **_plan_options(args))
         maneuver = progress.run(0.05, label, plan, model, angle, args.time)
+    if getattr(args, "nonlinear", False):
+        from .nonlinear_steer import nonlinear_steer
+
+        label = "correcting the plan for the nonlinear arm (servo-driven hub)"
+        maneuver = progress.run(0.3, label, nonlinear_steer, maneuver, "servo")
     inputs = {
         "angle_deg": args.angle,
         "angle": math.radians(args.angle),
@@ -684,6 +701,8 @@ def _finish(
         sens = sensitivity(
             maneuver, band, SENSITIVITY_POINTS, spillover_truth_modes(maneuver.model.n_modes)
         )
+    progress(0.48, "the consistent nonlinear model (servo and open-loop torque)")
+    check = maneuver.nonlinear
     doc = maneuver_document(
         maneuver,
         samples,
@@ -695,6 +714,7 @@ def _finish(
         sensitivity=sens,
         band=band,
     )
+    doc["results"]["nonlinear"] = nonlinear_document(check)
     with output_directory(out, force=args.force) as tmp:
         progress(0.5, "writing trajectory.csv")
         write_trajectory(tmp / "trajectory.csv", samples)
@@ -704,6 +724,8 @@ def _finish(
         raise_if_signalled()
     progress.clear()
     print(summary(doc, headline, out))
+    if check is not None and not check.within and not getattr(args, "accept_nonlinear", False):
+        return 1
     return 0
 
 
@@ -802,6 +824,21 @@ def summary(doc: dict[str, Any], headline: str, out: Path) -> str:
             f"{100 * sens['worst_error']:+.1f}% (frequencies off, {sens['points']} errors, "
             f"{sens['truth_modes']}-mode truth, simulated)"
         )
+    nl = r.get("nonlinear")
+    if nl:
+        ang = nl["angle_error"]
+        lines.append(
+            f"  nonlinear arm         tip {nl['tip_vibration']:.2e} m left (servo), angle "
+            + ("n/a" if ang is None else f"{ang:+.2e} rad")
+            + f" (open-loop torque); peak tip {100 * nl['deflection_ratio']:.2g}% of the length"
+        )
+        for reason in nl["reasons"]:
+            lines.append(f"  NOT CLAIMED BY THE LINEAR PLAN: {reason}")
+        if nl["reasons"]:
+            lines.append(
+                "  the linear verification above does not hold for the real arm; "
+                "hubbeam slew --nonlinear corrects the plan (--accept-nonlinear: exit 0)"
+            )
     lines.append(f"  wrote {out}/: maneuver.json trajectory.csv beam.toml {' '.join(figs)}")
     return "\n".join(lines)
 

@@ -587,6 +587,28 @@ def results_document(
     }
 
 
+def nonlinear_document(check: Any) -> dict[str, Any] | None:
+    """The ``results.nonlinear`` block from a :class:`hubbeam.nonlinear.NonlinearCheck`.
+
+    Absent from records written before it existed (readers treat it as optional).
+    """
+    if check is None:
+        return None
+    servo = check.servo
+    return {
+        "tip_vibration": _json_float(check.tip_vibration),
+        "servo_residual_energy": None if servo is None else float(servo.residual_energy),
+        "angle_error": _json_float(check.angle_error),
+        "peak_tip_deflection": float(check.peak_tip_deflection),
+        "deflection_ratio": float(check.deflection_ratio),
+        "slew": float(check.slew),
+        "within": bool(check.within),
+        "reasons": list(check.reasons),
+        "method": "consistent nonlinear model (centrifugal softening and stiffening, Coriolis): "
+        "hub angle on an ideal servo, and the plan's torque open loop (hubbeam.nonlinear)",
+    }
+
+
 def verification_document(maneuver: Any) -> dict[str, Any]:
     """The ``verification`` block, from ``maneuver.verification``."""
     ver = maneuver.verification
@@ -697,6 +719,12 @@ def _family(name: str | None) -> object:
         name that :mod:`hubbeam.optimal` cannot build (or that module missing).
     """
     from .trajectory import FreeMotionBlend, RobustPolynomial, SmoothTransition, family_from_name
+
+    if isinstance(name, str) and name.startswith("nonlinear-corrected("):
+        raise ValueError(
+            f"{name!r} is a plan corrected for the nonlinear arm; its points are not kept in "
+            "the record: plan it again with hubbeam slew --nonlinear"
+        )
 
     if name is None:
         return None

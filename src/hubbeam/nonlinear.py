@@ -1,88 +1,324 @@
-"""The nonlinear hub-beam model: how far a linear plan lands when the hub turns fast.
+"""The consistent nonlinear hub-beam model: how far a linear plan lands when the hub turns fast.
 
-The linear model (2.1) neglects the centrifugal and Coriolis terms. From the energies of
-docs/theory.md section 1.1
-(``T = J0 theta'^2/2 + (rho/2) int ((x+d) theta' + w_t)^2 + theta'^2 w^2 dx``,
-``V = (EI/2) int w_xx^2 dx``) with ``w = sum_j q_j u_j``, Lagrange's equations are
+The linear model (2.1) neglects every term of order ``theta'^2 w``. docs/theory.md section 10.6
+derives, from the Lagrangian of an inextensible beam on a spinning hub (with the tip body,
+modal damping and hub friction), the modal equations kept here:
 
-    q_j'' + omega_j^2 q_j = b_j theta'' + theta'^2 q_j
-    (J + rho |q|^2) theta'' + 2 rho (q . q') theta' - rho b . q'' = tau
+    q'' + 2 Z Omega q' + Omega^2 q = b theta'' + theta'^2 E q,        E = (G - C) / rho
+    d/dt [ (J + rho q.E q) theta' - rho b.q' ] = tau - c_v theta' - f sign(theta')
 
-(``J = J0 + rho int (x + d)^2 dx``; geometric stiffening is not modelled). Driven by the
-*torque* a linear plan asks for, this model drifts from the plan by terms of order
-``theta'^2 q``: cubic in the slew angle, so the relative miss grows like its square.
-:func:`nonlinear_miss` measures it.
+with ``G_jk = int rho u_j u_k dx + M_t u_j(l) u_k(l)`` (centrifugal *softening*) and
+``C_jk = int Q u_j' u_k' dx``, ``Q(x) = rho int_x^l (s + d) ds + M_t (l + d)`` (the centrifugal
+tension of the foreshortened beam: geometric *stiffening*). ``q.E q`` is the change of the
+hub's inertia with the deflection, ``2 theta' q.E q'`` the Coriolis coupling.
+
+The hub is driven either by a torque (``hub="torque"``) or by an ideal servo that imposes
+``theta(t)`` (``hub="servo"``); with a servo the beam equations are linear time-varying.
+
+``terms="softening"`` keeps only ``G`` (``C = 0``): the incomplete model of earlier releases,
+kept only to show what the stiffening term changes (it reverses the sign of the lab arm's miss).
+
+Tip body (``Beam.tip_mass``, ``Beam.tip_inertia``), damping (``Beam.damping``, one ratio or one
+per mode) and hub friction (``Beam.hub_friction = (viscous, coulomb)``) are read when the beam
+has them and are zero otherwise.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from . import _validate as val
 from .model import HubBeam
 
-__all__ = ["NonlinearMiss", "nonlinear_miss", "simulate_nonlinear"]
+__all__ = [
+    "HUBS",
+    "TERMS",
+    "THRESHOLDS",
+    "NonlinearCheck",
+    "NonlinearMiss",
+    "NonlinearModel",
+    "nonlinear_check",
+    "nonlinear_miss",
+    "simulate_nonlinear",
+    "spinning_frequencies",
+]
+
+#: How the hub is driven.
+HUBS = ("torque", "servo")
+#: Which centrifugal terms are kept: both (the consistent model) or the softening alone.
+TERMS = ("consistent", "softening")
+#: Documented limits of what a linear plan can claim (docs/theory.md section 10.7):
+#: nonlinear tip vibration above 1% of the plan's peak tip deflection, an open-loop angle miss
+#: above 1% of the slew, a peak tip deflection beyond a tenth of the length.
+THRESHOLDS = {"tip_vibration": 0.01, "angle": 0.01, "deflection": 0.1}
 
 
-def _rhs(model: HubBeam, torque: Callable) -> Callable:
-    """Right-hand side of the nonlinear model in physical coordinates ``(theta, rate, q, q')``."""
+# -- the model ---------------------------------------------------------------------------------
+
+
+def _per_mode(name: str, value: object, n: int) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+    if arr.size == 1:
+        arr = np.full(n, float(arr[0]))
+    elif arr.size >= n:
+        arr = arr[:n].copy()
+    else:
+        raise ValueError(f"{name} gives {arr.size} values for {n} modes")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ValueError(f"{name} must be finite and >= 0, got {arr}")
+    return arr
+
+
+def _damping(model: HubBeam) -> np.ndarray:
+    """Modal damping ratios of the model's modes (0 where the model or beam has none)."""
     n = model.n_modes
-    w2 = model.omega**2
-    b = model.b
-    rho = model.rho
-    j_total = model.beam.total_inertia
+    for owner, attr in ((model, "zeta"), (model, "damping"), (model.beam, "damping")):
+        value = getattr(owner, attr, None)
+        if value is not None and not callable(value):
+            return _per_mode("damping", value, n)
+    return np.zeros(n)
 
-    def f(t: float, y: np.ndarray) -> np.ndarray:
-        rate = y[1]
-        q, qd = y[2 : 2 + n], y[2 + n :]
-        tau = float(torque(np.array([t]))[0])
-        mass = j_total + rho * (q @ q) - rho * (b @ b)
-        rhs = tau - 2.0 * rho * (q @ qd) * rate + rho * rate**2 * (b @ q) - rho * (b @ (w2 * q))
-        acc = rhs / mass
-        qdd = -w2 * q + b * acc + rate**2 * q
-        return np.concatenate(([rate, acc], qd, qdd))
 
-    return f
+def _friction(beam) -> tuple[float, float]:
+    value = getattr(beam, "hub_friction", None)
+    if value is None:
+        return 0.0, 0.0
+    pair = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+    if pair.size == 1:
+        pair = np.array([pair[0], 0.0])
+    if pair.size != 2 or not np.all(np.isfinite(pair)) or np.any(pair < 0):
+        raise ValueError(f"hub_friction must be (viscous, coulomb) >= 0, got {value!r}")
+    return float(pair[0]), float(pair[1])
+
+
+@dataclass(frozen=True, eq=False)
+class NonlinearModel:
+    """The modal coefficients of the consistent nonlinear model of a :class:`HubBeam`.
+
+    Build it with :meth:`of`. All matrices are ``N x N``, in the model's modes.
+
+    Attributes
+    ----------
+    model : HubBeam
+        The linear model whose modes are used.
+    omega, b, zeta : ndarray
+        Frequencies, couplings and damping ratios of the modes.
+    rho : float
+        Mass per unit length [kg/m].
+    inertia : float or None
+        ``J = J0 + rho int (x+d)^2 dx + M_t (l+d)^2 + J_t`` [kg m^2] (None without ``J0``).
+    softening : ndarray
+        ``G / rho``, ``G_jk = int rho u_j u_k dx + M_t u_j(l) u_k(l)``.
+    stiffening : ndarray
+        ``C / rho``, ``C_jk = int Q u_j' u_k' dx`` (zero for ``terms="softening"``).
+    friction : (float, float)
+        Hub friction ``(viscous [N m s/rad], coulomb [N m])``.
+    tip : ndarray
+        ``u_j(l)``: the tip deflection is ``tip . q``.
+    """
+
+    model: HubBeam
+    omega: np.ndarray
+    b: np.ndarray
+    zeta: np.ndarray
+    rho: float
+    inertia: float | None
+    softening: np.ndarray
+    stiffening: np.ndarray
+    friction: tuple[float, float]
+    tip: np.ndarray
+    terms: str = "consistent"
+
+    @classmethod
+    def of(cls, model: HubBeam, terms: str = "consistent") -> NonlinearModel:
+        """The nonlinear coefficients of ``model`` (needs a model built from a Beam)."""
+        if not isinstance(model, HubBeam):
+            raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
+        if terms not in TERMS:
+            raise ValueError(f"terms must be one of {TERMS}, got {terms!r}")
+        beam = model.beam
+        if beam is None or model.modes is None:
+            raise ValueError(
+                "the nonlinear model needs mode shapes: build the model from a Beam, not from "
+                "modal data"
+            )
+        n = model.n_modes
+        l, d, rho = beam.length, beam.offset, beam.rho
+        mt = float(getattr(beam, "tip_mass", 0.0) or 0.0)
+        jt = float(getattr(beam, "tip_inertia", 0.0) or 0.0)
+        from .numerics import gauss_legendre
+
+        panels = max(8, 2 * n)
+        x, w = gauss_legendre(np.linspace(0.0, l, panels + 1), 16)
+        x, w = x.ravel(), w.ravel()
+        u = beam.shapes(n, x)
+        du = beam.shapes(n, x, 1)
+        tip = beam.shapes(n, np.array([l]))[:, 0]
+        g = (u * w) @ u.T + (mt / rho) * np.outer(tip, tip)
+        if terms == "consistent":
+            q = 0.5 * (l - x) * (l + x + 2.0 * d) + (mt / rho) * (l + d)
+            c = (du * (w * q)) @ du.T
+        else:
+            c = np.zeros((n, n))
+        g, c = 0.5 * (g + g.T), 0.5 * (c + c.T)
+        inertia = None
+        if beam.hub_inertia is not None:
+            inertia = beam.hub_inertia + rho * beam.second_moment + mt * (l + d) ** 2 + jt
+        for arr in (g, c, tip):
+            arr.setflags(write=False)
+        return cls(
+            model=model,
+            omega=model.omega,
+            b=model.b,
+            zeta=_damping(model),
+            rho=rho,
+            inertia=inertia,
+            softening=g,
+            stiffening=c,
+            friction=_friction(beam),
+            tip=tip,
+            terms=terms,
+        )
+
+    @cached_property
+    def centrifugal(self) -> np.ndarray:
+        """``E = (G - C) / rho``: ``q'' + ... = b theta'' + theta'^2 E q``."""
+        e = self.softening - self.stiffening
+        e.setflags(write=False)
+        return e
+
+    @property
+    def n(self) -> int:
+        """Number of modes."""
+        return int(self.omega.size)
+
+    def beam_acceleration(self, rate, acc, q, qd) -> np.ndarray:
+        """``q''`` given the hub's rate and acceleration (the beam equations)."""
+        w = self.omega
+        return (
+            self.b * acc - 2.0 * self.zeta * w * qd - w * w * q + rate**2 * (self.centrifugal @ q)
+        )
+
+    def hub_acceleration(self, tau, rate, q, qd) -> float:
+        """``theta''`` under the net hub torque ``tau`` (friction already taken off)."""
+        if self.inertia is None:
+            raise ValueError(
+                "the torque-driven hub needs the hub inertia: Beam(..., hub_inertia=)"
+            )
+        rho, b, e = self.rho, self.b, self.centrifugal
+        eq = e @ q
+        free = self.beam_acceleration(rate, 0.0, q, qd)  # q'' without the hub acceleration
+        mass = self.inertia + rho * (q @ eq) - rho * (b @ b)
+        return (tau - 2.0 * rho * rate * (eq @ qd) + rho * (b @ free)) / mass
+
+    def net_torque(self, tau: float, rate: float) -> float:
+        """The motor torque less the hub friction."""
+        cv, cf = self.friction
+        return tau - cv * rate - cf * math.copysign(1.0, rate) * (rate != 0.0)
+
+    def momentum(self, rate, q, qd) -> float:
+        """Angular momentum about the axis ``(J + rho q.E q) theta' - rho b.q'`` [kg m^2/s]."""
+        return float(
+            (self.inertia + self.rho * q @ (self.centrifugal @ q)) * rate - self.rho * self.b @ qd
+        )
+
+    def energy(self, rate, q, qd) -> float:
+        """Kinetic plus elastic energy [J] (conserved in free, undamped, frictionless motion)."""
+        rho = self.rho
+        kin = 0.5 * (self.inertia + rho * q @ (self.centrifugal @ q)) * rate**2
+        kin += -rho * rate * (self.b @ qd) + 0.5 * rho * (qd @ qd)
+        return float(kin + 0.5 * rho * np.sum((self.omega * q) ** 2))
+
+
+# -- the drives --------------------------------------------------------------------------------
+
+
+def _spline(t: np.ndarray, values: np.ndarray):
+    """A fast scalar interpolant of densely sampled plan signals (degree-7 spline)."""
+    from scipy.interpolate import make_interp_spline
+
+    return make_interp_spline(t, values, k=7, axis=-1)
+
+
+def _samples(duration: float, omega_max: float, degree: int = 0) -> int:
+    """Samples of a plan's signals: 40 a period of the fastest mode, 40 per polynomial degree."""
+    cycles = omega_max * duration / (2.0 * np.pi)
+    return int(min(max(4001, 40 * cycles, 40 * degree), 400_001))
+
+
+def _integrate(rhs, y0, t0, t1, omega_max, rtol, atol, dense=False):
+    from scipy.integrate import solve_ivp
+
+    sol = solve_ivp(
+        rhs,
+        (t0, t1),
+        y0,
+        method="DOP853",
+        rtol=rtol,
+        atol=atol,
+        max_step=0.25 * np.pi / omega_max,
+        dense_output=dense,
+    )
+    if not sol.success:
+        raise RuntimeError(f"the nonlinear integration failed: {sol.message}")
+    return sol
 
 
 def simulate_nonlinear(
     model: HubBeam,
-    torque: Callable,
+    drive: Callable,
     x0: object,
     t_span: tuple[float, float],
     *,
+    hub: str = "torque",
+    terms: str = "consistent",
     rtol: float = 1e-11,
-    atol: float = 1e-14,
+    atol: float | None = None,
 ) -> np.ndarray:
-    """Integrate the nonlinear model under a hub torque; return the normalized state at ``t1``.
+    """Integrate the nonlinear model; return the normalized state at ``t1``.
 
     Parameters
     ----------
     model : HubBeam
-        Built from a :class:`~hubbeam.Beam` with ``hub_inertia`` (the inertia matters here).
-    torque : callable
-        ``tau(t)`` [N m], vectorized like a control.
+        Built from a :class:`~hubbeam.Beam` (the shapes are needed; the torque-driven hub
+        needs ``hub_inertia`` too).
+    drive : callable
+        ``hub="torque"``: the motor torque ``tau(t)`` [N m], vectorized like a control.
+        ``hub="servo"``: ``t -> (theta, theta', theta'')`` of the prescribed hub motion, an
+        array of shape ``(3,) + t.shape``.
     x0 : array_like
         Normalized start state (the paper's order).
     t_span : (float, float)
         Start and end times.
+    hub : {"torque", "servo"}
+        How the hub is driven. With a servo the hub follows ``drive`` exactly and the
+        returned angle and rate are the prescribed ones.
+    terms : {"consistent", "softening"}
+        ``"softening"`` drops the geometric stiffening (only to show what it changes).
     rtol, atol : float
-        Tolerances of scipy's DOP853.
+        Tolerances of scipy's DOP853; ``atol`` defaults to ``1e-13`` times the state's scale.
 
     Returns
     -------
     ndarray
         The normalized state ``(theta, theta', omega_j q_j, q_j', ...)`` at ``t1``.
     """
-    if model.beam is None or model.beam.hub_inertia is None:
-        raise ValueError("the nonlinear model needs a Beam with hub_inertia")
+    if hub not in HUBS:
+        raise ValueError(f"hub must be one of {HUBS}, got {hub!r}")
+    if hub == "torque" and (model.beam is None or model.beam.hub_inertia is None):
+        raise ValueError("the torque-driven nonlinear model needs a Beam with hub_inertia")
+    nm = NonlinearModel.of(model, terms)
     xs = model.check_state(x0, "x0")
-    theta, rate, q, qd = model.physical(xs)
-    y0 = np.concatenate(([theta, rate], q, qd))
+    t0, t1 = _span(t_span)
+    return _run(nm, drive, xs, t0, t1, hub, rtol, atol)
+
+
+def _span(t_span) -> tuple[float, float]:
     try:
         t0, t1 = t_span
     except (TypeError, ValueError):
@@ -90,25 +326,74 @@ def simulate_nonlinear(
     t0, t1 = val.real_float("t_span[0]", t0), val.real_float("t_span[1]", t1)
     if not t1 > t0:
         raise ValueError(f"t_span must have t1 > t0, got {t_span!r}")
-    sol = solve_ivp(
-        _rhs(model, torque),
-        (t0, t1),
-        y0,
-        method="DOP853",
-        rtol=rtol,
-        atol=atol,
-        max_step=0.25 * np.pi / float(np.max(model.omega)),
-    )
-    if not sol.success:
-        raise RuntimeError(f"the nonlinear integration failed: {sol.message}")
+    return t0, t1
+
+
+def _run(nm: NonlinearModel, drive, xs, t0, t1, hub, rtol, atol, scale=0.0) -> np.ndarray:
+    model = nm.model
+    n = nm.n
+    theta, rate, q, qd = model.physical(xs)
+    wmax = float(np.max(nm.omega))
+    scale = max(float(np.max(np.abs(xs[1:]))), scale)
+    if hub == "servo":
+        y0 = np.concatenate((q, qd))
+
+        def f(t, y):
+            th = drive(np.array([t]))
+            r, a = float(th[1][0]), float(th[2][0])
+            qq, qv = y[:n], y[n:]
+            return np.concatenate((qv, nm.beam_acceleration(r, a, qq, qv)))
+
+        probe = np.asarray(drive(np.array([t0, t1])), dtype=float)
+        scale = max(scale, float(np.max(np.abs(probe[1]))))
+        sol = _integrate(f, y0, t0, t1, wmax, rtol, atol or _atol(scale))
+        y = sol.y[:, -1]
+        end = np.asarray(drive(np.array([t1])), dtype=float)
+        return model.state(end[0][0], end[1][0], y[:n], y[n:])
+    y0 = np.concatenate(([theta, rate], q, qd))
+
+    def g(t, y):
+        r = y[1]
+        qq, qv = y[2 : 2 + n], y[2 + n :]
+        tau = nm.net_torque(float(np.asarray(drive(np.array([t])))[0]), r)
+        acc = nm.hub_acceleration(tau, r, qq, qv)
+        return np.concatenate(([r, acc], qv, nm.beam_acceleration(r, acc, qq, qv)))
+
+    sol = _integrate(g, y0, t0, t1, wmax, rtol, atol or _atol(scale))
     y = sol.y[:, -1]
-    n = model.n_modes
     return model.state(y[0], y[1], y[2 : 2 + n], y[2 + n :])
+
+
+def _atol(scale: float) -> float:
+    """Absolute tolerance: 1e-13 of the data's scale (1e-14 for data that are all zero)."""
+    return 1e-13 * scale if scale > 0 else 1e-14
+
+
+def spinning_frequencies(model: HubBeam, rate: float, terms: str = "consistent") -> np.ndarray:
+    """Natural frequencies [rad/s] of small vibrations about a steady spin, hub held by a servo.
+
+    The undamped beam equations at constant ``theta' = rate`` are ``q'' + (Omega^2 - rate^2 E)
+    q = 0``; the frequencies are the square roots of the eigenvalues of that matrix, measured in
+    the rotating frame (the classical rotating-cantilever problem, docs/theory.md section 10.6).
+    """
+    r = val.real_float("rate", rate)
+    nm = NonlinearModel.of(model, terms)
+    k = np.diag(nm.omega**2) - r * r * nm.centrifugal
+    lam = np.linalg.eigvalsh(0.5 * (k + k.T))
+    if np.any(lam <= 0):
+        raise ValueError(
+            f"at rate={r:g} rad/s the centrifugal softening exceeds the beam's stiffness "
+            "(a mode has no positive frequency)"
+        )
+    return np.sqrt(lam)
+
+
+# -- a plan on the nonlinear arm ---------------------------------------------------------------
 
 
 @dataclass(frozen=True)
 class NonlinearMiss:
-    """Where the linear plan's torque takes the nonlinear model.
+    """Where a plan takes the nonlinear model.
 
     Attributes
     ----------
@@ -117,29 +402,201 @@ class NonlinearMiss:
     terminal_error : float
         ``|x(t1) - x1|`` relative to the plan's scale (``maneuver.verification.scale``).
     angle_error : float
-        ``theta(t1) - theta1`` [rad].
+        ``theta(t1) - theta1`` [rad] (0 for the servo-driven hub).
     residual_energy : float
         Vibration energy left at ``t1`` [J].
+    hub : str
+        ``"torque"`` (the plan's torque applied open loop) or ``"servo"`` (the plan's hub
+        angle imposed).
+    rate_error : float
+        ``theta'(t1) - theta'1`` [rad/s].
+    tip_vibration : float
+        Largest tip deflection of the vibration left at ``t1`` [m]:
+        ``sum_j |u_j(l)| sqrt(q_j^2 + (q_j'/omega_j)^2)`` relative to the target's beam state.
     """
 
     final_state: np.ndarray
     terminal_error: float
     angle_error: float
     residual_energy: float
+    hub: str = "torque"
+    rate_error: float = 0.0
+    tip_vibration: float = float("nan")
 
 
-def nonlinear_miss(maneuver) -> NonlinearMiss:
-    """Apply a plan's hub torque to the nonlinear model and measure the miss.
+def plan_drive(plan, hub: str, samples: int | None = None):
+    """The plan's torque (``hub="torque"``) or hub motion (``"servo"``) as a fast callable.
 
-    The linear plan is exact for (2.1); the miss measures what the neglected centrifugal
-    and Coriolis terms do to it (open loop).
+    The plan's signals are sampled once (vectorized, by the plan's own evaluation) on a grid
+    of 40 samples a period of the fastest mode and interpolated by a degree-7 spline.
     """
+    model = plan.model
+    t0, t1 = float(plan.t0), float(plan.t1)
+    deg = 0
+    traj = getattr(plan, "trajectory", None)
+    if traj is not None and hasattr(traj, "degree"):
+        deg = int(traj.degree(model.n_modes))
+    m = samples or _samples(t1 - t0, float(np.max(model.omega)), deg)
+    t = np.linspace(t0, t1, m)
+    if hub == "torque":
+        sp = _spline(t, np.asarray(plan.torque(t), dtype=float))
+        return lambda s: sp(np.clip(s, t0, t1))
+    x = np.asarray(plan.state(t), dtype=float)
+    v = np.asarray(plan.control(t), dtype=float)
+    sp = _spline(t, np.stack([x[0], x[1], v]))
+    return lambda s: sp(np.clip(s, t0, t1))
+
+
+def tip_vibration(nm: NonlinearModel, x: np.ndarray, target: np.ndarray) -> float:
+    """Largest tip deflection [m] the free vibration from ``x`` (about ``target``) can reach."""
+    dx = x - target
+    amp = np.hypot(dx[2::2], dx[3::2]) / nm.omega
+    return float(np.abs(nm.tip) @ amp)
+
+
+def nonlinear_miss(maneuver, hub: str = "torque", terms: str = "consistent") -> NonlinearMiss:
+    """Drive the nonlinear model by a plan and measure the miss.
+
+    Parameters
+    ----------
+    maneuver : Maneuver or another plan
+        The plan (exact for the linear model (2.1)).
+    hub : {"torque", "servo"}
+        ``"torque"``: the plan's hub torque applied open loop (the angle drifts);
+        ``"servo"``: an ideal servo imposes the plan's hub angle (the beam alone misses).
+    terms : {"consistent", "softening"}
+        See :func:`simulate_nonlinear`.
+    """
+    if hub not in HUBS:
+        raise ValueError(f"hub must be one of {HUBS}, got {hub!r}")
     model = maneuver.model
-    x = simulate_nonlinear(model, maneuver.torque, maneuver.x0, (maneuver.t0, maneuver.t1))
-    err = float(np.linalg.norm(x - maneuver.x1)) / maneuver.verification.scale
+    if hub == "torque" and (model.beam is None or model.beam.hub_inertia is None):
+        raise ValueError("the torque-driven nonlinear model needs a Beam with hub_inertia")
+    nm = NonlinearModel.of(model, terms)
+    drive = plan_drive(maneuver, hub)
+    x1 = np.asarray(maneuver.x1, dtype=float)
+    x0 = np.asarray(maneuver.x0, dtype=float)
+    ver = getattr(maneuver, "verification", None)
+    scale = getattr(ver, "scale", None) or max(
+        float(np.linalg.norm(x1 - x0[0] * _e0(x1))), float(np.linalg.norm(x0 - x0[0] * _e0(x0)))
+    )
+    x = _run(nm, drive, x0, maneuver.t0, maneuver.t1, hub, 1e-11, None, scale)
+    scale = max(scale, 1e-300)
     return NonlinearMiss(
         final_state=x,
-        terminal_error=err,
-        angle_error=float(x[0] - maneuver.x1[0]),
-        residual_energy=float(model.elastic_energy(x)),
+        terminal_error=float(np.linalg.norm(x - x1)) / scale,
+        angle_error=float(x[0] - x1[0]),
+        residual_energy=float(model.elastic_energy(x - _rigid(x1))),
+        hub=hub,
+        rate_error=float(x[1] - x1[1]),
+        tip_vibration=tip_vibration(nm, x, x1),
+    )
+
+
+def _e0(x: np.ndarray) -> np.ndarray:
+    e = np.zeros_like(x)
+    e[0] = 1.0
+    return e
+
+
+def _rigid(x: np.ndarray) -> np.ndarray:
+    r = np.zeros_like(x)
+    r[2:] = x[2:]
+    return r
+
+
+# -- the honest verification of a plan ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class NonlinearCheck:
+    """What the consistent nonlinear model says about a linear plan (docs/theory.md 10.7).
+
+    Attributes
+    ----------
+    servo : NonlinearMiss or None
+        The plan's hub angle imposed by an ideal servo.
+    torque : NonlinearMiss or None
+        The plan's torque applied open loop (None without the hub inertia).
+    tip_vibration : float
+        Tip vibration left with the servo [m].
+    angle_error : float
+        Open-loop angle miss [rad] (nan without the hub inertia).
+    peak_tip_deflection : float
+        The plan's largest tip deflection [m].
+    deflection_ratio : float
+        ``peak_tip_deflection / length``.
+    slew : float
+        The largest hub excursion of the plan from its start angle [rad].
+    reasons : tuple of str
+        Each documented threshold the plan crosses, in words; empty when it is within them.
+    """
+
+    servo: NonlinearMiss | None
+    torque: NonlinearMiss | None
+    tip_vibration: float
+    angle_error: float
+    peak_tip_deflection: float
+    deflection_ratio: float
+    slew: float
+    reasons: tuple[str, ...] = field(default=())
+
+    @property
+    def within(self) -> bool:
+        """Whether the plan stays inside every threshold."""
+        return not self.reasons
+
+
+def nonlinear_check(plan) -> NonlinearCheck | None:
+    """The consistent nonlinear miss of a plan and its documented thresholds.
+
+    ``None`` for a model from modal data (no shapes: no nonlinear model).
+    """
+    model = plan.model
+    if model is None or model.beam is None or model.modes is None:
+        return None
+    l = model.beam.length
+    peak = float(plan.peak_tip_deflection)
+    ratio = peak / l
+    reasons = []
+    servo = None
+    try:
+        servo = nonlinear_miss(plan, "servo")
+    except RuntimeError as exc:  # the integrator gave up: say so instead of a figure
+        reasons.append(f"the nonlinear simulation failed ({exc})")
+    torque = None
+    if model.beam.hub_inertia is not None:
+        try:
+            torque = nonlinear_miss(plan, "torque")
+        except RuntimeError as exc:
+            reasons.append(f"the open-loop nonlinear simulation failed ({exc})")
+    t = np.linspace(plan.t0, plan.t1, 2001)
+    slew = float(np.max(np.abs(np.asarray(plan.state(t))[0] - plan.x0[0])))
+    vib = servo.tip_vibration if servo is not None else float("nan")
+    ang = torque.angle_error if torque is not None else float("nan")
+    lim = THRESHOLDS
+    if servo is not None and not vib <= lim["tip_vibration"] * max(peak, 1e-300):
+        reasons.append(
+            f"nonlinear tip vibration {vib:.2g} m is above {lim['tip_vibration']:.0%} of the "
+            f"plan's peak tip deflection ({peak:.2g} m)"
+        )
+    if torque is not None and slew > 0 and not abs(ang) <= lim["angle"] * slew:
+        reasons.append(
+            f"open-loop angle miss {ang:.2g} rad is above {lim['angle']:.0%} of the slew "
+            f"({slew:.3g} rad)"
+        )
+    if not ratio <= lim["deflection"]:
+        reasons.append(
+            f"peak tip deflection {peak:.3g} m is {ratio:.0%} of the length: beyond "
+            f"small-deflection theory ({lim['deflection']:.0%})"
+        )
+    return NonlinearCheck(
+        servo=servo,
+        torque=torque,
+        tip_vibration=vib,
+        angle_error=ang,
+        peak_tip_deflection=peak,
+        deflection_ratio=ratio,
+        slew=slew,
+        reasons=tuple(reasons),
     )

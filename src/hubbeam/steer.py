@@ -167,6 +167,18 @@ class Maneuver(PhysicalOutputs):
             return float(value)
         return self.sensitivity().worst_residual_energy
 
+    @cached_property
+    def nonlinear(self):
+        """The consistent nonlinear check of this plan (:func:`hubbeam.nonlinear_check`).
+
+        Computed on first access (``steer`` does not pay for it): the servo-driven tip
+        vibration, the open-loop angle miss, the peak tip deflection relative to the length
+        and the documented thresholds crossed. ``None`` for a model from modal data.
+        """
+        from .nonlinear import nonlinear_check
+
+        return nonlinear_check(self)
+
     @property
     def duration(self) -> float:
         """``t1 - t0`` [s]."""
