@@ -1,0 +1,28 @@
+"""nonlinear_steer: the corrected plan ends at rest on the nonlinear arm (its own simulator)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hubbeam import HubBeam, lab_arm, nonlinear_steer, rest_to_rest
+from hubbeam.nonlinear import nonlinear_miss
+
+
+@pytest.mark.parametrize(("duration", "bound"), [(2.0, 1e-9), (1.0, 1e-8)])
+def test_servo_slew_ends_at_rest(duration, bound):
+    plan = rest_to_rest(HubBeam(lab_arm(), 4), np.pi / 2, duration)
+    before = nonlinear_miss(plan, "servo").tip_vibration
+    fixed = nonlinear_steer(plan, "servo")
+    report = fixed.trajectory.report
+    assert fixed.verification.passed  # still exact for the linear model
+    again = nonlinear_miss(fixed, "servo")  # measured once more, independently of the report
+    assert again.tip_vibration <= bound < before
+    assert report.corrections <= 6
+    assert fixed.trajectory.name.startswith("nonlinear-corrected(truth=servo")
+
+
+def test_bad_truth():
+    plan = rest_to_rest(HubBeam(lab_arm(), 2), 0.1, 2.0)
+    with pytest.raises(ValueError, match="truth"):
+        nonlinear_steer(plan, "motor")
