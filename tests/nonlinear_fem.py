@@ -80,7 +80,9 @@ def reduced(beam, modes: int, elements: int = 40, **tip):
 
 def angle_miss(plan, modes: int, elements: int = 40, samples: int = 20001) -> float:
     """``theta(t1) - theta1`` of the element model driven by the plan's torque from rest."""
-    w, r, E, j, _ = reduced(plan.model.beam, modes, elements)
+    beam = plan.model.beam
+    tip = {k: float(getattr(beam, k, 0.0) or 0.0) for k in ("tip_mass", "tip_inertia")}
+    w, r, E, j, _ = reduced(beam, modes, elements, **tip)
     t = np.linspace(plan.t0, plan.t1, samples)
     tau = CubicSpline(t, plan.torque(t))
     n = modes

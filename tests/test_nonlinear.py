@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 from nonlinear_fem import angle_miss, reduced
+from tip_standin import tip_lab_arm
 
 from hubbeam import Beam, HubBeam, lab_arm, rest_to_rest
 from hubbeam.nonlinear import (
@@ -209,17 +210,52 @@ def test_bad_options(arg, value):
         simulate_nonlinear(MODEL, ZERO, np.zeros(MODEL.n_states), (0.0, 1.0), **{arg: value})
 
 
-HAS_TIP = "tip_mass" in {f.name for f in dataclasses.fields(Beam)}
+def tip_invariants(model: HubBeam, x: np.ndarray) -> tuple[float, float]:
+    """:func:`field_invariants` plus the tip body's terms (docs/theory.md 10.1 and 10.6).
+
+    The tip mass moves with ``(l + d) th' + w_t(l)`` across and ``th' w(l)`` along the beam and
+    pulls the beam taut (``M_t (l + d)`` in ``Q``); the rotary inertia turns at ``th' + w_xt(l)``.
+    """
+    beam = model.beam
+    l, d = beam.length, beam.offset
+    mt, jt = beam.tip_mass, beam.tip_inertia
+    p, e = field_invariants(model, x)
+    _, rate, q, qd = model.physical(x)
+    n = model.n_modes
+    g, wg = np.polynomial.legendre.leggauss(40)
+    s = 0.5 * l * (g + 1.0)
+    wx = q @ beam.shapes(n, s, 1)
+    stretch = 0.5 * l * wg @ wx**2  # int w_x^2 dx
+    end = np.array([l])
+    wl, wtl = q @ beam.shapes(n, end)[:, 0], qd @ beam.shapes(n, end)[:, 0]
+    wtxl = qd @ beam.shapes(n, end, 1)[:, 0]
+    across = (l + d) * rate + wtl
+    p += mt * ((l + d) * across + rate * wl**2 - rate * (l + d) * stretch) + jt * (rate + wtxl)
+    e += 0.5 * mt * (across**2 + rate**2 * wl**2 - rate**2 * (l + d) * stretch)
+    e += 0.5 * jt * (rate + wtxl) ** 2
+    return float(p), float(e)
 
 
-@pytest.mark.skipif(not HAS_TIP, reason="Beam has no tip_mass/tip_inertia yet")
-def test_tip_body_against_an_element_model():
-    """With a payload the miss still matches the element model that carries the tip body."""
-    beam = dataclasses.replace(lab_arm(), tip_mass=0.1, tip_inertia=1e-4)
-    model = HubBeam(beam, 3)
-    w, _, _, _, _ = reduced(beam, 3, tip_mass=0.1, tip_inertia=1e-4)
-    np.testing.assert_allclose(model.omega, w, rtol=1e-5)
-    rate = np.radians(152.0)
-    nm = NonlinearModel.of(model)
-    assert nm.inertia == pytest.approx(beam.total_inertia, rel=1e-12)
-    assert spinning_frequencies(model, rate)[0] > 0
+def test_tip_body_free_motion_conserves_momentum_and_energy():
+    model = HubBeam(tip_lab_arm(0.1, 2e-4), 3)
+    x0 = model.state(0.0, 3.0, [5e-3, -1e-3, 2e-4], [0.1, 0.0, -0.05])
+    x1 = simulate_nonlinear(model, ZERO, x0, (0.0, 1.0))
+    h0, e0 = tip_invariants(model, x0)
+    h1, e1 = tip_invariants(model, x1)
+    assert h1 == pytest.approx(h0, rel=1e-9)
+    assert e1 == pytest.approx(e0, rel=1e-9)
+    # the tip terms matter: without them the same invariants are not conserved
+    f0, f1 = field_invariants(model, x0), field_invariants(model, x1)
+    assert abs(f1[0] - f0[0]) > 1e-6 * abs(f0[0])
+
+
+def test_tip_body_miss_against_an_element_model():
+    """Lab arm with a 0.1 kg payload: the open-loop miss matches the element model's."""
+    model = HubBeam(tip_lab_arm(0.1, 2e-4), 3)
+    w, _, _, _, _ = reduced(model.beam, 3, tip_mass=0.1, tip_inertia=2e-4)
+    np.testing.assert_allclose(model.omega, w, rtol=3e-6)
+    plan = rest_to_rest(model, np.pi / 2, 2.0)
+    miss = nonlinear_miss(plan, "torque")
+    fem = angle_miss(plan, 3)
+    assert miss.angle_error == pytest.approx(fem, rel=1e-3)
+    assert abs(miss.angle_error) > 1e-6

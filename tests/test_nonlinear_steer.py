@@ -22,6 +22,21 @@ def test_servo_slew_ends_at_rest(duration, bound):
     assert fixed.trajectory.name.startswith("nonlinear-corrected(truth=servo")
 
 
+def test_torque_truth_ends_at_the_target():
+    """The nonlinear arm's own torque along the corrected plan, applied open loop."""
+    plan = rest_to_rest(HubBeam(lab_arm(), 4), np.pi / 2, 2.0)
+    before = nonlinear_miss(plan, "torque")
+    fixed = nonlinear_steer(plan, "torque")
+    report = fixed.trajectory.report
+    assert report.miss.hub == "torque"
+    assert abs(report.miss.angle_error) <= 1e-9 < abs(before.angle_error)
+    assert report.miss.tip_vibration <= 1e-9
+    # the torque differs from the linear model's by the nonlinear terms, which are small
+    t = np.linspace(fixed.t0, fixed.t1, 401)
+    gap = np.max(np.abs(report.torque(t) - fixed.torque(t)))
+    assert 1e-6 < gap < 1e-2 * np.max(np.abs(fixed.torque(t)))
+
+
 def test_bad_truth():
     plan = rest_to_rest(HubBeam(lab_arm(), 2), 0.1, 2.0)
     with pytest.raises(ValueError, match="truth"):

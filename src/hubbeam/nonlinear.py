@@ -221,6 +221,26 @@ class NonlinearModel:
         cv, cf = self.friction
         return tau - cv * rate - cf * math.copysign(1.0, rate) * (rate != 0.0)
 
+    def servo_torque(self, rate, acc, q, qd) -> np.ndarray:
+        """The motor torque that gives the hub ``(rate, acc)`` with the beam in ``(q, q')``.
+
+        The hub equation solved for the torque, friction added; ``q, q'`` of shape ``(N,)`` or
+        ``(N, M)`` with ``rate, acc`` of shape ``()`` or ``(M,)``.
+        """
+        if self.inertia is None:
+            raise ValueError("the hub torque needs the hub inertia: Beam(..., hub_inertia=)")
+        rho, b, e = self.rho, self.b, self.centrifugal
+        w = self.omega[:, None] if np.ndim(q) == 2 else self.omega
+        z = self.zeta[:, None] if np.ndim(q) == 2 else self.zeta
+        bb = b[:, None] if np.ndim(q) == 2 else b
+        eq = e @ q
+        qdd = bb * acc - 2.0 * z * w * qd - w * w * q + rate**2 * eq
+        quad = np.sum(q * eq, axis=0)
+        net = (self.inertia + rho * quad) * acc + 2.0 * rho * rate * np.sum(eq * qd, axis=0)
+        net = net - rho * np.sum(bb * qdd, axis=0)
+        cv, cf = self.friction
+        return net + cv * rate + cf * np.sign(rate)
+
     def momentum(self, rate, q, qd) -> float:
         """Angular momentum about the axis ``(J + rho q.E q) theta' - rho b.q'`` [kg m^2/s]."""
         return float(
@@ -329,7 +349,9 @@ def _span(t_span) -> tuple[float, float]:
     return t0, t1
 
 
-def _run(nm: NonlinearModel, drive, xs, t0, t1, hub, rtol, atol, scale=0.0) -> np.ndarray:
+def _run(
+    nm: NonlinearModel, drive, xs, t0, t1, hub, rtol, atol, scale=0.0, times=None
+) -> np.ndarray:
     model = nm.model
     n = nm.n
     theta, rate, q, qd = model.physical(xs)
@@ -346,7 +368,9 @@ def _run(nm: NonlinearModel, drive, xs, t0, t1, hub, rtol, atol, scale=0.0) -> n
 
         probe = np.asarray(drive(np.array([t0, t1])), dtype=float)
         scale = max(scale, float(np.max(np.abs(probe[1]))))
-        sol = _integrate(f, y0, t0, t1, wmax, rtol, atol or _atol(scale))
+        sol = _integrate(f, y0, t0, t1, wmax, rtol, atol or _atol(scale), times is not None)
+        if times is not None:  # (q, q') along the way, from the solver's dense output
+            return sol.sol(times)
         y = sol.y[:, -1]
         end = np.asarray(drive(np.array([t1])), dtype=float)
         return model.state(end[0][0], end[1][0], y[:n], y[n:])

@@ -8,18 +8,24 @@ degree of a plan's transition (which changes nothing) and then moves the new int
 by Newton's method until the consistent nonlinear model of :mod:`hubbeam.nonlinear` also ends
 at the target:
 
-- ``truth="servo"``: the plan's hub angle is imposed by an ideal servo; the unknowns are
-  ``2N`` interior points, the residual the beam's state at ``t1`` (``2N`` numbers). Given
-  ``theta(t)`` the beam equations are linear time-varying, so the residual is smooth in the
-  points and Newton converges in a few steps.
-- ``truth="torque"``: the plan's torque drives the hub open loop; the hub's angle and rate at
-  ``t1`` join the residual (``2N + 2`` unknowns).
+The unknowns are ``2N`` interior points, the residual the beam's state at ``t1`` with the hub
+angle imposed by an ideal servo (``2N`` numbers). Given ``theta(t)`` the beam equations are
+linear time-varying, so the residual is smooth in the points; its Jacobian comes from the
+variational equations, integrated with the beam, and Newton converges in a few steps.
 
-The Jacobian is formed by finite differences on the nonlinear simulator itself (at a looser
-tolerance), the residual at the simulator's full tolerance. The result is an ordinary
-:class:`hubbeam.Maneuver` (verified on the linear model by :func:`hubbeam.steer`, as every
-plan is) whose family, :class:`NonlinearCorrected`, records what it was corrected for; its
-nonlinear miss, measured once more at the end, is in :attr:`NonlinearSteer.miss`.
+- ``truth="servo"``: the plan is that hub angle (an ideal servo follows it).
+- ``truth="torque"``: the hub is driven open loop by a torque. Moving the interior points does
+  not make the *linear* plan's torque land the nonlinear arm (measured: Newton on the
+  ``2N + 2`` end values stalls near 8e-6 relative, the open-loop angle miss being nearly
+  sign-definite in the points), so the plan is corrected as for the servo and the torque is
+  the nonlinear arm's own along it: the hub equation of docs/theory.md section 10.6 evaluated
+  on the servo-driven solution (:attr:`NonlinearSteer.torque`). Applied open loop to the
+  torque-driven nonlinear model, it ends at the target (the miss is measured again).
+
+The result is an ordinary :class:`hubbeam.Maneuver` (verified on the linear model by
+:func:`hubbeam.steer`, as every plan is) whose family, :class:`NonlinearCorrected`, records
+what it was corrected for; its nonlinear miss, measured once more at the end by the nonlinear
+simulator, is in :attr:`NonlinearSteer.miss` (``maneuver.trajectory.report``).
 """
 
 from __future__ import annotations
@@ -104,12 +110,17 @@ class NonlinearSteer:
         The corrected plan on the nonlinear model, measured again at the end.
     plan_time : float
         Seconds, including the final linear verification by :func:`hubbeam.steer`.
+    torque : callable or None
+        For ``truth="torque"``: ``tau(t)`` [N m], the motor torque that makes the nonlinear
+        arm follow the plan (the plan's own ``torque`` is that of the linear model); ``miss``
+        is the torque-driven nonlinear arm under it.
     """
 
     corrections: int
     residuals: tuple[float, ...]
     miss: NonlinearMiss
     plan_time: float
+    torque: object = field(default=None, repr=False)
 
 
 def _base_points(maneuver, n: int) -> np.ndarray:
@@ -125,7 +136,7 @@ def _base_points(maneuver, n: int) -> np.ndarray:
     return np.concatenate([np.zeros(m), np.ones(m)])
 
 
-def _signals(family, problem: Problem, model, x0, t: np.ndarray, hub: str) -> np.ndarray:
+def _signals(family, problem: Problem, model, x0, t: np.ndarray, hub: str = "servo") -> np.ndarray:
     """The plan's hub motion ``(theta, theta', v)`` or torque on ``t`` (float64 family)."""
     from .numerics import free_motion
 
@@ -204,7 +215,7 @@ def nonlinear_steer(
     scale = float(maneuver.verification.scale)
 
     m = 2 * n + 2
-    free = 2 * n if truth == "servo" else 2 * n + 2
+    free = 2 * n
     pts = _base_points(maneuver, n)
     for _ in range(free):
         pts = bz.elevate(pts)
@@ -212,37 +223,18 @@ def nonlinear_steer(
     idx = m + np.round(np.linspace(0, pts.size - 2 * m - 1, free)).astype(int)
     grid = np.linspace(t0, t1, _grid_size(model, t1 - t0, pts.size))
 
-    def residual(p: np.ndarray, rtol: float) -> tuple[np.ndarray, np.ndarray]:
-        fam = NonlinearCorrected(p, m, truth)
-        drive = _drive(_signals(fam, problem, model, x0, grid, truth), grid)
-        x = _run(nm, drive, x0, t0, t1, truth, rtol, None, scale)
-        r = (x - x1)[2:] if truth == "servo" else (x - x1)[0:]
-        return r / scale, x
-
-    if truth == "servo":
-        # the hub motion is affine in the points: its derivative along each free point
-        zero = _signals(
-            NonlinearCorrected(np.zeros_like(pts), m, truth), problem, model, x0, grid, truth
-        )
-        cols = []
-        for i in idx:
-            e = np.zeros_like(pts)
-            e[i] = 1.0
-            sig = _signals(NonlinearCorrected(e, m, truth), problem, model, x0, grid, truth)
-            cols.append(sig[1:] - zero[1:])
-        dsig = np.stack(cols)  # (free, 2, M): d theta', d theta''
+    # the hub motion is affine in the points: its derivative along each free point
+    zero = _signals(NonlinearCorrected(np.zeros_like(pts), m), problem, model, x0, grid)
+    cols = []
+    for i in idx:
+        e = np.zeros_like(pts)
+        e[i] = 1.0
+        sig = _signals(NonlinearCorrected(e, m), problem, model, x0, grid)
+        cols.append(sig[1:] - zero[1:])
+    dsig = np.stack(cols)  # (free, 2, M): d theta', d theta''
 
     def newton_step(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if truth == "servo":
-            return _servo_jacobian(nm, problem, model, x0, p, m, grid, dsig, scale)
-        r0, _ = residual(p, 1e-11)
-        jac = np.empty((r0.size, free))
-        h = 1e-3
-        for k, i in enumerate(idx):
-            q = p.copy()
-            q[i] += h
-            jac[:, k] = (residual(q, 1e-11)[0] - r0) / h
-        return r0, jac
+        return _servo_jacobian(nm, problem, model, x0, p, m, grid, dsig, scale)
 
     r, jac = newton_step(pts)
     history = [float(np.linalg.norm(r))]
@@ -267,16 +259,70 @@ def nonlinear_steer(
     pts.setflags(write=False)
     fam = NonlinearCorrected(pts, m, truth)
     plan = steer(model, x0, x1, t0, t1, trajectory=fam, rtol=maneuver.verification.rtol)
-    miss = nonlinear_miss(plan, truth)
+    torque = None
+    if truth == "torque":
+        torque = _nonlinear_torque(nm, plan, scale)
+        miss = _torque_miss(nm, plan, torque, scale)
+    else:
+        miss = nonlinear_miss(plan, truth)
     report = NonlinearSteer(
         corrections=corrections,
         residuals=tuple(history),
         miss=miss,
         plan_time=time.perf_counter() - start,
+        torque=torque,
     )
     object.__setattr__(fam, "report", report)
     object.__setattr__(plan, "plan_time", report.plan_time)
     return plan
+
+
+def _nonlinear_torque(nm, plan, scale: float):
+    """The motor torque that makes the nonlinear arm follow the plan's hub angle.
+
+    The servo-driven beam is integrated along the plan (dense output); the hub equation then
+    gives the torque at every sample, and a degree-7 spline interpolates it.
+    """
+    from .nonlinear import _samples, _spline, plan_drive
+
+    t0, t1 = float(plan.t0), float(plan.t1)
+    model = plan.model
+    m = _samples(t1 - t0, float(np.max(model.omega)), plan.trajectory.degree(model.n_modes))
+    t = np.linspace(t0, t1, m)
+    drive = plan_drive(plan, "servo")
+    y = _run(nm, drive, np.asarray(plan.x0, dtype=float), t0, t1, "servo", 1e-12, None, scale, t)
+    n = nm.n
+    hub = np.asarray(drive(t), dtype=float)
+    tau = nm.servo_torque(hub[1], hub[2], y[:n], y[n:])
+    sp = _spline(t, tau)
+    return lambda s: sp(np.clip(np.asarray(s, dtype=float), t0, t1))
+
+
+def _torque_miss(nm, plan, torque, scale: float) -> NonlinearMiss:
+    """The torque-driven nonlinear arm under ``torque``, from the plan's start."""
+    from .nonlinear import _rigid, tip_vibration
+
+    x1 = np.asarray(plan.x1, dtype=float)
+    x = _run(
+        nm,
+        torque,
+        np.asarray(plan.x0, dtype=float),
+        plan.t0,
+        plan.t1,
+        "torque",
+        1e-11,
+        None,
+        scale,
+    )
+    return NonlinearMiss(
+        final_state=x,
+        terminal_error=float(np.linalg.norm(x - x1)) / scale,
+        angle_error=float(x[0] - x1[0]),
+        residual_energy=float(plan.model.elastic_energy(x - _rigid(x1))),
+        hub="torque",
+        rate_error=float(x[1] - x1[1]),
+        tip_vibration=tip_vibration(nm, x, x1),
+    )
 
 
 def _servo_jacobian(nm, problem, model, x0, p, m, grid, dsig, scale):
