@@ -723,3 +723,52 @@ def test_empty_out_is_refused(tmp_path, monkeypatch, capsys):
     assert call("slew", "--modes", "1", "--out", "") == 2
     assert "--out must name a directory" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+# -- the consistent nonlinear check (docs/theory.md 10.7) ---------------------------------
+
+
+def test_slew_reports_the_nonlinear_arm(tmp_path, monkeypatch, capsys):
+    """The default slew stays inside the thresholds; its record carries the figures."""
+    monkeypatch.chdir(tmp_path)
+    assert call("slew") == 0
+    out = capsys.readouterr().out
+    assert "nonlinear arm" in out and "NOT CLAIMED" not in out
+    doc = json.loads((tmp_path / "hubbeam-out/lab-arm/maneuver.json").read_text())
+    nl = doc["results"]["nonlinear"]
+    assert nl["within"] and nl["reasons"] == []
+    assert nl["tip_vibration"] == pytest.approx(2.43e-5, rel=0.02)
+    assert nl["deflection_ratio"] == pytest.approx(0.0211, rel=0.01)
+    read_maneuver(tmp_path / "hubbeam-out/lab-arm")  # still a valid record
+
+
+def test_record_without_the_nonlinear_block_still_reads(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert call("slew", "--modes", "2") == 0
+    path = tmp_path / "hubbeam-out/lab-arm/maneuver.json"
+    doc = json.loads(path.read_text())
+    del doc["results"]["nonlinear"]
+    path.write_text(json.dumps(doc))
+    assert read_maneuver(path).model.n_modes == 2
+
+
+def test_fast_slew_is_flagged_and_exits_1(tmp_path, monkeypatch, capsys):
+    """The lab arm in 0.05 s: its tip moves by metres; exit 1 unless --accept-nonlinear."""
+    monkeypatch.chdir(tmp_path)
+    assert call("slew", "--time", "0.05", "--out", "a") == 1
+    out = capsys.readouterr().out
+    assert "NOT CLAIMED BY THE LINEAR PLAN" in out and "small-deflection" in out
+    doc = json.loads((tmp_path / "a/maneuver.json").read_text())
+    assert not doc["results"]["nonlinear"]["within"]
+    assert doc["results"]["nonlinear"]["deflection_ratio"] > 10
+    assert call("slew", "--time", "0.05", "--out", "b", "--accept-nonlinear") == 0
+
+
+def test_slew_nonlinear_corrects_the_plan(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert call("slew", "--nonlinear") == 0
+    doc = json.loads((tmp_path / "hubbeam-out/lab-arm/maneuver.json").read_text())
+    assert doc["maneuver"]["trajectory"].startswith("nonlinear-corrected(truth=servo")
+    assert doc["results"]["nonlinear"]["tip_vibration"] <= 1e-9
+    with pytest.raises(Exception, match="nonlinear"):
+        read_maneuver(tmp_path / "hubbeam-out/lab-arm")

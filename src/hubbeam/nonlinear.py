@@ -258,11 +258,46 @@ class NonlinearModel:
 # -- the drives --------------------------------------------------------------------------------
 
 
-def _spline(t: np.ndarray, values: np.ndarray):
-    """A fast scalar interpolant of densely sampled plan signals (degree-7 spline)."""
-    from scipy.interpolate import make_interp_spline
+class _Signal:
+    """Densely sampled plan signals, interpolated by a degree-7 spline (clamped to the grid).
 
-    return make_interp_spline(t, values, k=7, axis=-1)
+    Called with an array of times it evaluates the spline (shape ``(channels,) + t.shape``);
+    :meth:`at` is the integrators' scalar fast path: the spline's local Taylor coefficients on
+    the uniform grid, one small matrix-vector product per call.
+    """
+
+    def __init__(self, t: np.ndarray, values: np.ndarray) -> None:
+        from scipy.interpolate import make_interp_spline
+
+        self.t0, self.t1 = float(t[0]), float(t[-1])
+        self.h = (self.t1 - self.t0) / (t.size - 1)
+        self.spline = make_interp_spline(t, values, k=7, axis=-1)
+        fact = np.array([math.factorial(j) for j in range(8)], dtype=float)
+        taylor = [self.spline(t[:-1], nu=j) / fact[j] for j in range(7, -1, -1)]
+        self.coef = np.ascontiguousarray(np.stack(taylor, axis=-1).transpose(1, 0, 2))
+        self.last = t.size - 2
+        self.powers = np.arange(7, -1, -1, dtype=float)
+
+    def __call__(self, s) -> np.ndarray:
+        return self.spline(np.clip(np.asarray(s, dtype=float), self.t0, self.t1))
+
+    def at(self, s: float) -> np.ndarray:
+        """All channels at one time (a 1-D array)."""
+        u = (min(max(s, self.t0), self.t1) - self.t0) / self.h
+        i = min(int(u), self.last)
+        return self.coef[i] @ ((u - i) * self.h) ** self.powers
+
+
+def _spline(t: np.ndarray, values: np.ndarray) -> _Signal:
+    """A fast interpolant of densely sampled plan signals (degree-7 spline)."""
+    return _Signal(t, values)
+
+
+def _scalar(drive):
+    """``drive`` at one time as a 1-D array (the fast path of a :class:`_Signal`)."""
+    if isinstance(drive, _Signal):
+        return drive.at
+    return lambda t: np.atleast_1d(np.asarray(drive(np.array([t])), dtype=float)[..., 0])
 
 
 def _samples(duration: float, omega_max: float, degree: int = 0) -> int:
@@ -357,14 +392,20 @@ def _run(
     theta, rate, q, qd = model.physical(xs)
     wmax = float(np.max(nm.omega))
     scale = max(float(np.max(np.abs(xs[1:]))), scale)
+    at = _scalar(drive)
+    w = nm.omega
+    w2, damp, b, e = w * w, 2.0 * nm.zeta * w, nm.b, nm.centrifugal
     if hub == "servo":
         y0 = np.concatenate((q, qd))
+        out = np.empty(2 * n)
 
         def f(t, y):
-            th = drive(np.array([t]))
-            r, a = float(th[1][0]), float(th[2][0])
+            th = at(t)
+            r, a = th[1], th[2]
             qq, qv = y[:n], y[n:]
-            return np.concatenate((qv, nm.beam_acceleration(r, a, qq, qv)))
+            out[:n] = qv
+            out[n:] = b * a - damp * qv - w2 * qq + (r * r) * (e @ qq)
+            return out.copy()
 
         probe = np.asarray(drive(np.array([t0, t1])), dtype=float)
         scale = max(scale, float(np.max(np.abs(probe[1]))))
@@ -376,12 +417,20 @@ def _run(
         return model.state(end[0][0], end[1][0], y[:n], y[n:])
     y0 = np.concatenate(([theta, rate], q, qd))
 
+    rho, jr = nm.rho, (nm.inertia or 0.0) - nm.rho * float(b @ b)
+    out2 = np.empty(2 * n + 2)
+
     def g(t, y):
         r = y[1]
         qq, qv = y[2 : 2 + n], y[2 + n :]
-        tau = nm.net_torque(float(np.asarray(drive(np.array([t])))[0]), r)
-        acc = nm.hub_acceleration(tau, r, qq, qv)
-        return np.concatenate(([r, acc], qv, nm.beam_acceleration(r, acc, qq, qv)))
+        tau = nm.net_torque(float(at(t)[0]), r)
+        eq = e @ qq
+        free = (r * r) * eq - damp * qv - w2 * qq
+        acc = (tau - 2.0 * rho * r * (eq @ qv) + rho * (b @ free)) / (jr + rho * (qq @ eq))
+        out2[0], out2[1] = r, acc
+        out2[2 : 2 + n] = qv
+        out2[2 + n :] = free + b * acc
+        return out2.copy()
 
     sol = _integrate(g, y0, t0, t1, wmax, rtol, atol or _atol(scale))
     y = sol.y[:, -1]
@@ -463,12 +512,10 @@ def plan_drive(plan, hub: str, samples: int | None = None):
     m = samples or _samples(t1 - t0, float(np.max(model.omega)), deg)
     t = np.linspace(t0, t1, m)
     if hub == "torque":
-        sp = _spline(t, np.asarray(plan.torque(t), dtype=float))
-        return lambda s: sp(np.clip(s, t0, t1))
+        return _spline(t, np.asarray(plan.torque(t), dtype=float)[None, :])
     x = np.asarray(plan.state(t), dtype=float)
     v = np.asarray(plan.control(t), dtype=float)
-    sp = _spline(t, np.stack([x[0], x[1], v]))
-    return lambda s: sp(np.clip(s, t0, t1))
+    return _spline(t, np.stack([x[0], x[1], v]))
 
 
 def tip_vibration(nm: NonlinearModel, x: np.ndarray, target: np.ndarray) -> float:
@@ -580,7 +627,11 @@ def nonlinear_check(plan) -> NonlinearCheck | None:
     if model is None or model.beam is None or model.modes is None:
         return None
     l = model.beam.length
-    peak = float(plan.peak_tip_deflection)
+    peak = getattr(plan, "peak_tip_deflection", None)
+    if peak is None:  # a plan without its own peak: sample it densely
+        ts = np.linspace(plan.t0, plan.t1, 20001)
+        peak = float(np.max(np.abs(plan.tip_deflection(ts))))
+    peak = float(peak)
     ratio = peak / l
     reasons = []
     servo = None

@@ -155,9 +155,7 @@ def _signals(family, problem: Problem, model, x0, t: np.ndarray, hub: str = "ser
 def _drive(values: np.ndarray, t: np.ndarray):
     from .nonlinear import _spline
 
-    sp = _spline(t, values)
-    t0, t1 = float(t[0]), float(t[-1])
-    return lambda s: sp(np.clip(s, t0, t1))
+    return _spline(t, np.atleast_2d(values))
 
 
 def nonlinear_steer(
@@ -294,8 +292,7 @@ def _nonlinear_torque(nm, plan, scale: float):
     n = nm.n
     hub = np.asarray(drive(t), dtype=float)
     tau = nm.servo_torque(hub[1], hub[2], y[:n], y[n:])
-    sp = _spline(t, tau)
-    return lambda s: sp(np.clip(np.asarray(s, dtype=float), t0, t1))
+    return _spline(t, tau[None, :])
 
 
 def _torque_miss(nm, plan, torque, scale: float) -> NonlinearMiss:
@@ -339,8 +336,10 @@ def _servo_jacobian(nm, problem, model, x0, p, m, grid, dsig, scale):
     _, _, q0, qd0 = model.physical(x0)
     y0 = np.concatenate([q0, qd0, np.zeros(2 * n * k)])
 
+    at = drive.at
+
     def f(t, y):
-        d = drive(np.array([t]))[:, 0]
+        d = at(t)
         r, a = d[0], d[1]
         dr, da = d[2 : 2 + k], d[2 + k :]
         q, qd = y[:n], y[n : 2 * n]
