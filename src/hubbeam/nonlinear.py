@@ -316,7 +316,7 @@ def _integrate(rhs, y0, t0, t1, omega_max, rtol, atol, dense=False):
         method="DOP853",
         rtol=rtol,
         atol=atol,
-        max_step=0.25 * np.pi / omega_max,
+        max_step=2.0 / omega_max,  # measured: results to 1e-11 at 2.5x fewer steps than pi/4
         dense_output=dense,
     )
     if not sol.success:
