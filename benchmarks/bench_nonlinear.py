@@ -46,6 +46,7 @@ def main() -> None:
     parser.add_argument("--modes", type=int, nargs="*", default=[2, 4, 6])
     parser.add_argument("--time", type=float, nargs="*", default=[2.0, 1.0])
     args = parser.parse_args()
+    row(2, 2.0)  # warm-up: imports and caches are not the check's cost
     print(
         f"{'N':>3} {'T':>5} {'plan [s]':>9} {'check':>9} {'x plan':>9} {'steer':>9} "
         f"{'x plan':>9} {'tip before':>11} {'tip after':>11} {'corr':>5}"

@@ -259,37 +259,57 @@ class NonlinearModel:
 
 
 class _Signal:
-    """Densely sampled plan signals, interpolated by a degree-7 spline (clamped to the grid).
+    """Densely sampled plan signals, interpolated locally by degree-7 polynomials.
 
-    Called with an array of times it evaluates the spline (shape ``(channels,) + t.shape``);
-    :meth:`at` is the integrators' scalar fast path: the spline's local Taylor coefficients on
-    the uniform grid, one small matrix-vector product per call.
+    On each interval of the uniform grid the interpolant is the polynomial through the eight
+    nearest samples (shifted inward at the ends), error ``O(h^8)``; its coefficients in the
+    local variable are formed once, so a call costs one small matrix-vector product. Called
+    with an array of times it returns ``(channels,) + t.shape``; :meth:`at` is the scalar fast
+    path of the integrators. Times outside the grid are clamped to it.
     """
 
     def __init__(self, t: np.ndarray, values: np.ndarray) -> None:
-        from scipy.interpolate import make_interp_spline
-
+        y = np.atleast_2d(np.asarray(values, dtype=float))
+        m = t.size
+        if m < 8:
+            raise ValueError("a sampled signal needs at least 8 samples")
         self.t0, self.t1 = float(t[0]), float(t[-1])
-        self.h = (self.t1 - self.t0) / (t.size - 1)
-        self.spline = make_interp_spline(t, values, k=7, axis=-1)
-        fact = np.array([math.factorial(j) for j in range(8)], dtype=float)
-        taylor = [self.spline(t[:-1], nu=j) / fact[j] for j in range(7, -1, -1)]
-        self.coef = np.ascontiguousarray(np.stack(taylor, axis=-1).transpose(1, 0, 2))
-        self.last = t.size - 2
-        self.powers = np.arange(7, -1, -1, dtype=float)
+        self.h = (self.t1 - self.t0) / (m - 1)
+        i = np.arange(m - 1)
+        start = np.clip(i - 3, 0, m - 8)
+        shift = start - i  # -3 inside, up to 0 at the start and -6 at the end
+        powers = np.arange(7, -1, -1)
+        coef = np.empty((m - 1, y.shape[0], 8))
+        for sh in np.unique(shift):
+            nodes = sh + np.arange(8.0)
+            inv = np.linalg.inv(nodes[:, None] ** powers[None, :])  # (powers, nodes)
+            rows = np.flatnonzero(shift == sh)
+            win = y[:, start[rows][:, None] + np.arange(8)]  # (channels, rows, 8)
+            coef[rows] = np.einsum("pk,crk->rcp", inv, win)
+        self.coef = coef
+        self.last = m - 2
+        self.powers = powers.astype(float)
+
+    def _index(self, u):
+        return np.minimum(np.floor(u).astype(int), self.last)
 
     def __call__(self, s) -> np.ndarray:
-        return self.spline(np.clip(np.asarray(s, dtype=float), self.t0, self.t1))
+        ss = np.clip(np.asarray(s, dtype=float), self.t0, self.t1)
+        u = (ss - self.t0) / self.h
+        i = self._index(u)
+        local = (u - i)[..., None] ** self.powers  # (..., 8)
+        out = np.einsum("...cp,...p->...c", self.coef[i], local)
+        return np.moveaxis(out, -1, 0)
 
     def at(self, s: float) -> np.ndarray:
         """All channels at one time (a 1-D array)."""
         u = (min(max(s, self.t0), self.t1) - self.t0) / self.h
         i = min(int(u), self.last)
-        return self.coef[i] @ ((u - i) * self.h) ** self.powers
+        return self.coef[i] @ (u - i) ** self.powers
 
 
 def _spline(t: np.ndarray, values: np.ndarray) -> _Signal:
-    """A fast interpolant of densely sampled plan signals (degree-7 spline)."""
+    """A fast interpolant of densely sampled plan signals (local degree-7 polynomials)."""
     return _Signal(t, values)
 
 
@@ -501,7 +521,7 @@ def plan_drive(plan, hub: str, samples: int | None = None):
     """The plan's torque (``hub="torque"``) or hub motion (``"servo"``) as a fast callable.
 
     The plan's signals are sampled once (vectorized, by the plan's own evaluation) on a grid
-    of 40 samples a period of the fastest mode and interpolated by a degree-7 spline.
+    of 40 samples a period of the fastest mode and interpolated by local degree-7 polynomials.
     """
     model = plan.model
     t0, t1 = float(plan.t0), float(plan.t1)

@@ -279,7 +279,7 @@ def _nonlinear_torque(nm, plan, scale: float):
     """The motor torque that makes the nonlinear arm follow the plan's hub angle.
 
     The servo-driven beam is integrated along the plan (dense output); the hub equation then
-    gives the torque at every sample, and a degree-7 spline interpolates it.
+    gives the torque at every sample, interpolated by local degree-7 polynomials.
     """
     from .nonlinear import _samples, _spline, plan_drive
 
