@@ -558,3 +558,67 @@ def test_absurd_sizes_are_refused_before_any_work(monkeypatch):
     with pytest.raises(ValueError, match="budget"):
         rest_to_rest(HubBeam(BEAM, 2), 1.0, 2.0, budget=-1.0)
     assert rest_to_rest(HubBeam(BEAM, 2), 1.0, 2.0, budget=None).verification.passed
+
+
+class _OnePercentOff:
+    """A family whose control is 1% off in its rigid and its oscillating parts."""
+
+    def __init__(self, part: str) -> None:
+        self.inner = FreeMotionBlend(SmoothTransition(2.0))
+        self.part = part
+        self.name = f"one-percent-off({part})"
+
+    def degree(self, n):
+        return self.inner.degree(n)
+
+    def control(self, be, problem):
+        s = self.inner.control(be, problem)
+        rigid = 1.01 * s.rigid if self.part == "rigid" else s.rigid
+        modal = 1.01 * s.modal if self.part == "modal" else s.modal
+        return type(s)(s.t0, s.t1, rigid, modal, s.omega)
+
+    def state(self, be, problem):
+        return self.inner.state(be, problem)
+
+    def flat_output(self, be, problem, k):
+        return self.inner.flat_output(be, problem, k)
+
+
+def _vibrating(model):
+    j = np.arange(1, model.n_modes + 1)
+    return model.state(0.0, 0.0, 0.01 / j**2, 0.01 * model.omega / j**2)
+
+
+@pytest.mark.parametrize("part", ["rigid", "modal"])
+def test_the_verifier_refuses_a_vibrating_start_plan_one_percent_wrong(part):
+    """The two simulations on disjoint nodes see a 1% error of either part of the control."""
+    model = HubBeam(BEAM, 8)
+    x0, x1 = _vibrating(model), model.state(1.0)
+    with pytest.raises(PrecisionError, match="does not meet"):
+        steer(model, x0, x1, 0.0, 2.0, trajectory=_OnePercentOff(part), precision="float64")
+    good = steer(model, x0, x1, 0.0, 2.0, precision="float64")
+    assert good.verification.passed
+
+
+def test_the_verifier_bounds_the_error_of_a_wrong_control():
+    """The reported error of a 1% wrong control is at least its actual error (DOP853)."""
+    from hubbeam.steer import _verify
+
+    model = HubBeam(BEAM, 4)
+    x0, x1 = _vibrating(model), model.state(1.0)
+    good = steer(model, x0, x1, 0.0, 2.0)
+    s = good._control
+    wrong = type(s)(s.t0, s.t1, s.rigid, 1.01 * s.modal, s.omega)
+    err, sim_err, _ = _verify(model, wrong, x0, x1, 0.0, 2.0, 1e-9)
+    actual = np.linalg.norm(dop853(model, lambda t: wrong(t)[0], x0, 0.0, 2.0) - x1)
+    assert actual > 1e-5  # the perturbation matters
+    assert err + sim_err >= 0.999 * actual
+
+
+def test_timing_splits_the_plan_time():
+    model = HubBeam(BEAM, 5)
+    m = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)
+    tm = m.timing
+    assert tm.synthesis > 0 and tm.verification > 0
+    assert tm.synthesis + tm.verification <= tm.total
+    assert tm.total == m.plan_time

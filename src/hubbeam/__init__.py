@@ -80,6 +80,8 @@ _EXPORTS: dict[str, str] = {
     # errors
     "PrecisionError": "errors",
     "UncontrollableError": "errors",
+    # where a plan's time goes
+    "Timing": "steer",
 }
 
 #: Modules whose name is also a public function (``hubbeam.simulate`` is the function)

@@ -270,30 +270,65 @@ class ModalSeries:
         m = self.modal.shape[0]
         return np.ascontiguousarray(self.modal.imag.reshape(m, -1))
 
+    @cached_property
+    def _coefficients(self) -> np.ndarray:
+        """All float64 coefficients as one matrix, shape ``(K + 2 N K, m)`` (cached once).
+
+        Rows: the K rigid parts, then the real and the imaginary parts of ``G_jk`` (mode
+        major), so that one matrix product gives every part at a chunk of points.
+        """
+        parts = [self.rigid]
+        if self._n_modes:
+            parts += [self._modal_re, self._modal_im]
+        return np.ascontiguousarray(np.concatenate(parts, axis=1).T)
+
+    @property
+    def _n_modes(self) -> int:
+        return 0 if self.modal is None else int(self.modal.shape[1])
+
     def __call__(self, t: object) -> np.ndarray:
-        """Values, shape ``(K,) + t.shape``."""
+        """Values, shape ``(K,) + t.shape``.
+
+        Evaluated in chunks of points (bounded memory, in cache): the Chebyshev polynomials
+        ``T_0..T_{m-1}`` by their three-term recurrence, one matrix product with the cached
+        coefficients for every part at once, then the phases ``e^{i w_j (t - t0)}``.
+        """
         t = np.asarray(t, dtype=float)
         flat = t.ravel()
         m, k = self.rigid.shape
-        if self.modal is None or not self.modal.shape[1]:
-            x = 2.0 * (flat - self.t0) / (self.t1 - self.t0) - 1.0
-            vals = np.polynomial.chebyshev.chebval(np.clip(x, -1.0, 1.0), self.rigid)
-            return np.asarray(vals).reshape((k, *t.shape))
+        n = self._n_modes
         out = np.empty((k, flat.size))
-        chunk = 4096
+        scale = 2.0 / (self.t1 - self.t0)
+        if not n and k <= 4:
+            for a in range(0, flat.size, _CLENSHAW_CHUNK):
+                x = flat[a : a + _CLENSHAW_CHUNK] - self.t0
+                x *= scale
+                x -= 1.0
+                np.clip(x, -1.0, 1.0, out=x)
+                out[:, a : a + x.size] = _clenshaw(self.rigid, x)
+            return out.reshape((k, *t.shape))
+        coef = self._coefficients
+        chunk = _chunk_size(m, n * k)
+        vand = np.empty((m, min(chunk, flat.size)))
         for a in range(0, flat.size, chunk):
             tt = flat[a : a + chunk]
-            x = 2.0 * (tt - self.t0) / (self.t1 - self.t0) - 1.0
-            vand = np.polynomial.chebyshev.chebvander(np.clip(x, -1.0, 1.0), m - 1)
-            val = vand @ self.rigid
-            if self.modal is not None and self.modal.shape[1]:
-                n = self.modal.shape[1]
-                g_re = (vand @ self._modal_re).reshape(tt.size, n, k)
-                g_im = (vand @ self._modal_im).reshape(tt.size, n, k)
-                phase = np.outer(tt - self.t0, self.omega)
-                val = val + np.einsum("mn,mnk->mk", np.cos(phase), g_re)
-                val = val - np.einsum("mn,mnk->mk", np.sin(phase), g_im)
-            out[:, a : a + chunk] = val.T
+            c = tt.size
+            v = vand[:, :c]
+            x = v[1] if m > 1 else np.empty(c)
+            np.subtract(tt, self.t0, out=x)
+            x *= scale
+            x -= 1.0
+            np.clip(x, -1.0, 1.0, out=x)
+            _chebyshev_rows(v, x)
+            parts = coef @ v  # (K + 2 N K, c)
+            if not n:
+                out[:, a : a + c] = parts
+                continue
+            phase = np.multiply.outer(self.omega, tt - self.t0)  # (N, c)
+            g = parts[k:].reshape(2, n, k, c)
+            val = parts[:k] + np.einsum("nc,nkc->kc", np.cos(phase), g[0])
+            val -= np.einsum("nc,nkc->kc", np.sin(phase), g[1])
+            out[:, a : a + c] = val
         return out.reshape((k, *t.shape))
 
     def rounding_noise(self, samples: int = 1001, column: int = 0) -> float:
@@ -325,3 +360,47 @@ class ModalSeries:
             val = val + np.sum(np.cos(phase) * g_re, axis=1) - np.sum(np.sin(phase) * g_im, axis=1)
         diff = (v64 - val).astype(float)
         return float(np.sqrt(np.mean(diff**2)))
+
+
+#: Points per chunk of the Clenshaw loop (a few arrays of this size stay in cache).
+_CLENSHAW_CHUNK = 8192
+
+
+def _chunk_size(m: int, modal_parts: int) -> int:
+    """Points per chunk of the matrix route: the Chebyshev rows and the parts within ~4 MiB."""
+    per_point = 8 * (m + 3 * modal_parts + 8)
+    return int(min(max(256, (1 << 22) // per_point), 8192))
+
+
+def _clenshaw(c: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``sum_i c[i, k] T_i(x)`` for each column ``k`` (Clenshaw), shape ``(K, x.size)``."""
+    m, k = c.shape
+    out = np.empty((k, x.size))
+    twox = 2.0 * x
+    b1 = np.empty_like(x)
+    b2 = np.empty_like(x)
+    tmp = np.empty_like(x)
+    for col in range(k):
+        cc = c[:, col].tolist()
+        b1.fill(0.0)
+        b2.fill(0.0)
+        for i in range(m - 1, 0, -1):
+            np.multiply(twox, b1, out=tmp)
+            tmp -= b2
+            tmp += cc[i]
+            b1, b2, tmp = tmp, b1, b2
+        np.multiply(x, b1, out=tmp)
+        tmp -= b2
+        tmp += cc[0]
+        out[col] = tmp
+    return out
+
+
+def _chebyshev_rows(v: np.ndarray, x: np.ndarray) -> None:
+    """Fill ``v[i] = T_i(x)`` in place; ``v[1]`` already holds ``x`` when there are 2 rows."""
+    v[0] = 1.0
+    if v.shape[0] > 1:
+        twox = 2.0 * x
+        for i in range(2, v.shape[0]):
+            np.multiply(twox, v[i - 1], out=v[i])
+            v[i] -= v[i - 2]

@@ -107,7 +107,8 @@ class Simulation:
     error_estimate : float
         Absolute 2-norm estimate of the integration error in ``x_final``: the difference from
         the same panels integrated with a coarser Gauss-Legendre rule. Rounding (about
-        ``1e-16 |x|``, more for very long spans) is not included.
+        ``1e-16 |x|``, more for very long spans) is not included. NaN for a simulation run
+        with ``error_estimate=False``.
     panels : int
         Number of Gauss-Legendre panels used over ``[t0, t1]``.
     nodes_per_panel : int
@@ -160,6 +161,7 @@ def simulate(
     panels: int | None = None,
     nodes_per_panel: int = 16,
     breakpoints: object = None,
+    error_estimate: bool = True,
 ) -> Simulation:
     """Integrate (2.1) exactly (to quadrature accuracy) under the input ``v = control(t)``.
 
@@ -187,6 +189,11 @@ def simulate(
     breakpoints : array_like, optional
         Times in ``[t0, t1]`` (any order, repeats allowed) where the control may have a
         kink or jump; panels are aligned to them. They are not output times.
+    error_estimate : bool, optional
+        Integrate again with the coarser rule for :attr:`Simulation.error_estimate`
+        (default). ``False`` skips it (``error_estimate`` is then NaN): for a caller that
+        estimates the error otherwise, for instance by a second simulation on other nodes,
+        at about 40% fewer evaluations of ``control``.
 
     Returns
     -------
@@ -219,15 +226,17 @@ def simulate(
     counts = _panel_counts(grid, h_target)
     n_coarse = max(1, (3 * n) // 4)
 
-    rules = (_gauss(n), _gauss(n_coarse))
+    rules = (_gauss(n), _gauss(n_coarse)) if error_estimate else (_gauss(n),)
     integrals = _interval_integrals(model, control, grid, counts, rules)
     fine = _propagate(model, x0, grid, integrals[0])
-    coarse = _propagate(model, x0, grid, integrals[1])
 
     pick = np.searchsorted(grid, out_t)
     x = np.ascontiguousarray(fine[:, pick])
     x_final = fine[:, -1].copy()
-    est = float(np.linalg.norm(x_final - coarse[:, -1]))
+    est = float("nan")
+    if error_estimate:
+        coarse = _propagate(model, x0, grid, integrals[1])
+        est = float(np.linalg.norm(x_final - coarse[:, -1]))
     t_out = out_t.copy()
     for arr in (t_out, x, x_final):
         arr.setflags(write=False)

@@ -31,6 +31,7 @@ from .trajectory import Problem, default_family
 __all__ = [
     "DEFAULT_BUDGET",
     "Maneuver",
+    "Timing",
     "Verification",
     "predicted_plan_seconds",
     "rest_to_rest",
@@ -94,6 +95,25 @@ class Verification:
         return self.terminal_error <= self.rtol
 
 
+@dataclass(frozen=True)
+class Timing:
+    """Where a plan's time went [s].
+
+    Attributes
+    ----------
+    synthesis : float
+        Forming the control series, over every precision tried.
+    verification : float
+        The independent simulations and the evaluation-noise estimate, over every attempt.
+    total : float
+        ``plan_time``: everything, argument checks and the choice of precision included.
+    """
+
+    synthesis: float
+    verification: float
+    total: float
+
+
 @dataclass(frozen=True, eq=False)
 class Maneuver(PhysicalOutputs):
     """A verified steering plan, in the spirit of scipy's ``OdeResult``.
@@ -116,6 +136,8 @@ class Maneuver(PhysicalOutputs):
         The independent check.
     plan_time : float
         Seconds spent planning, including verification.
+    timing : Timing
+        ``plan_time`` split into synthesis and verification (every attempt counted).
     """
 
     model: HubBeam
@@ -129,6 +151,7 @@ class Maneuver(PhysicalOutputs):
     _control: ModalSeries = field(repr=False)
     _problem: Problem = field(repr=False)
     _precision: object = field(repr=False)
+    timing: Timing | None = field(default=None, repr=False)
 
     @property
     def precision(self) -> str:
@@ -317,17 +340,39 @@ def _norm(x: np.ndarray) -> float:
     return big * float(np.linalg.norm(x / big))
 
 
-def _simulate_verified(model, control, x0, t0, t1, tolerance: float):
-    """Simulate; refine the panels until the simulator's estimate is below ``tolerance``."""
-    from .simulate import simulate
+def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float):
+    """Simulate the plan twice, on disjoint nodes; ``(error, simulator_error, noise)``.
 
-    sim = simulate(model, control, x0, (t0, t1))
+    The independent simulator (:func:`hubbeam.simulate.simulate`, which shares no code with
+    the flat-output formulas) integrates the control on its default panels with a 16-node
+    rule, and again on ``1.5 x`` as many panels with a 20-node rule: no node in common.
+    ``error`` is the larger of the two distances to ``x1``; ``simulator_error`` is the
+    distance between the two terminal states (the second is far more accurate than the
+    first, so this is the first one's error, and covers what either node set sees of the
+    control's float64 noise), plus :func:`_noise_effect` once the plan passes. Panels are
+    refined (4x, twice at most) while that distance exceeds ``0.1 tolerance``. ``tolerance``
+    is the absolute error allowed on ``x(t1)``.
+    """
+    from .simulate import MAX_PANELS, simulate
+
+    control = _first(series)
     floor = 1e-13 * max(float(np.max(np.abs(x0))), 1.0)  # rounding: more panels cannot help
-    for _ in range(2):
-        if not sim.error_estimate > max(tolerance, floor):
+    panels = None
+    for _ in range(3):
+        one = simulate(model, control, x0, (t0, t1), panels=panels, error_estimate=False)
+        more = min(one.panels + one.panels // 2 + 1, MAX_PANELS)
+        two = simulate(
+            model, control, x0, (t0, t1), panels=more, nodes_per_panel=20, error_estimate=False
+        )
+        spread = _norm(two.x_final - one.x_final)
+        if not spread > max(0.1 * tolerance, floor) or one.panels >= MAX_PANELS // 4:
             break
-        sim = simulate(model, control, x0, (t0, t1), panels=min(4 * sim.panels, 10**7))
-    return sim
+        panels = 4 * one.panels
+    err = max(_norm(one.x_final - x1), _norm(two.x_final - x1))
+    noise = 0.0
+    if err + spread <= tolerance:
+        noise = _noise_effect(model, series, t1 - t0)
+    return err, spread + noise, noise
 
 
 def _noise_effect(model: HubBeam, series: ModalSeries, T: float) -> float:
@@ -339,20 +384,6 @@ def _noise_effect(model: HubBeam, series: ModalSeries, T: float) -> float:
     """
     gain = max(1.0, T) * math.sqrt(1.0 + float(np.sum(np.asarray(model.b) ** 2)))
     return 2.0 * T * gain * series.rounding_noise()
-
-
-def _simulate_other_nodes(model, control, x0, t0, t1, panels: int):
-    """The same simulation on nodes that share none with the first (``panels`` there)."""
-    from .simulate import MAX_PANELS, simulate
-
-    return simulate(
-        model,
-        control,
-        x0,
-        (t0, t1),
-        panels=min(panels + panels // 2 + 1, MAX_PANELS),
-        nodes_per_panel=20,
-    )
 
 
 def predicted_plan_seconds(n_modes: int, omega_max: float = 0.0, duration: float = 0.0) -> float:
@@ -488,29 +519,21 @@ def steer(
 
     attempts: list[tuple[str, float]] = []
     best = None
+    synthesis = verifying = 0.0
     for prec in _precisions(precision, problem.n_modes, degree):
         label = "float64" if prec == "float64" else f"arb{prec}"
+        tick = time.perf_counter()
         try:
             series = _in_backend(prec, family, problem, "control")
         except InsufficientPrecision:
             attempts.append((label, float("inf")))
+            synthesis += time.perf_counter() - tick
             continue
-        sim = _simulate_verified(model, _first(series), pa, ta, tb, 0.1 * rtol * scale)
-        err, sim_err = _norm(sim.x_final - pb), float(sim.error_estimate)
+        tock = time.perf_counter()
+        synthesis += tock - tick
+        err, sim_err, noise = _verify(model, series, pa, pb, ta, tb, rtol * scale)
+        verifying += time.perf_counter() - tock
         bound = err + sim_err  # the simulator's own error counts against the plan
-        noise = 0.0
-        if bound <= rtol * scale:
-            # Confirm on a second, unrelated node set (other panel width and rule): the
-            # float64 evaluation of a strongly cancelling control has a noise floor that
-            # one set of nodes may see less of than another. The reported error bounds what
-            # either finds, plus how far apart they are.
-            other = _simulate_other_nodes(model, _first(series), pa, ta, tb, sim.panels)
-            spread = _norm(other.x_final - sim.x_final)
-            err = max(err, _norm(other.x_final - pb))
-            sim_err = max(sim_err, float(other.error_estimate), spread)
-            noise = _noise_effect(model, series, tb - ta)
-            sim_err += noise
-            bound = err + sim_err
         rel = bound / scale if np.isfinite(bound) else float("inf")
         attempts.append((label, rel))
         if best is None or rel < best[0]:
@@ -566,6 +589,7 @@ def steer(
         rtol=rtol,
         attempts=tuple(attempts),
     )
+    elapsed = time.perf_counter() - start
     return Maneuver(
         model=model,
         x0=xa,
@@ -574,10 +598,11 @@ def steer(
         t1=tb,
         trajectory=family,
         verification=verification,
-        plan_time=time.perf_counter() - start,
+        plan_time=elapsed,
         _control=series,
         _problem=problem,
         _precision=prec,
+        timing=Timing(synthesis, verifying, elapsed),
     )
 
 
