@@ -19,7 +19,9 @@ float64, which is what the fast evaluator of a plan uses.
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction
+from functools import lru_cache
 from math import comb
 
 import numpy as np
@@ -227,31 +229,142 @@ class ArbBackend:
     def chebyshev(self, polys: list) -> np.ndarray:
         """Chebyshev coefficients, shape ``(degree + 1, len(polys))``, in float64.
 
+        Vectorized and exact up to the balls' own radii: the midpoints of the monomial
+        coefficients are scaled to integers (rounding below ``2^-(bits + 64)`` of the
+        largest, which is added to the radius), multiplied at once by the integer matrix of
+        ``((1 + x)/2)^k`` in the Chebyshev basis (:func:`_monomial_to_chebyshev`, exact
+        ``fmpz_mat`` arithmetic), and each exact result is rounded once to float64. The
+        values on ``[0, 1]`` are then uncertain by at most ``sum_k rad(a_k)`` (the balls)
+        plus that rounding.
+
         Raises
         ------
         InsufficientPrecision
-            If a value at a Chebyshev node is not known to about 1e-17 relative to the
-            polynomial's size.
+            If that uncertainty exceeds about 1e-17 relative to the polynomial's size.
         """
         m = self.degree + 1
-        nodes = self._nodes(m)
-        out = []
+        if not polys:
+            return np.zeros((m, 0))
+        columns, rads, is_complex = [], [], []
         for p in polys:
-            # node by node: multipoint evaluation widens the balls by many orders of magnitude
-            vals = [p(x) for x in nodes] if p.degree() >= 0 else [self.flint.arb(0)] * m
-            mids = np.array([_mid(v) for v in vals])
-            rads = np.array([_rad(v) for v in vals])
-            scale = np.max(np.abs(mids)) if mids.size else 0.0
-            if np.any(~np.isfinite(rads)) or np.max(rads, initial=0.0) > 1e-17 * max(
-                scale, 1e-300
-            ):
-                if scale > 0 or np.max(rads, initial=0.0) > 1e-300:
+            parts = _coefficient_parts(self.flint, p, m)
+            is_complex.append(len(parts) == 2)
+            radius = 0.0
+            for mids, rad in parts:
+                columns.append(mids)
+                radius += rad
+            rads.append(radius)
+        scaled, shifts, trunc = _common_scale(columns, self.bits + 64)
+        f = self.flint
+        ints = f.fmpz_mat(m, len(scaled), [c[i] for i in range(m) for c in scaled])
+        exact = _monomial_to_chebyshev(m) * ints
+        denominator = 2 * (m - 1)  # the matrix is 4^(m-1) times the true one
+        out = np.empty((m, len(polys)), dtype=complex if any(is_complex) else float)
+        col = 0
+        for k in range(len(polys)):
+            n_parts = 2 if is_complex[k] else 1
+            vals = []
+            for part in range(n_parts):
+                shift = shifts[col + part] - denominator
+                vals.append(
+                    np.array([_scaled_float(int(exact[i, col + part]), shift) for i in range(m)])
+                )
+            radius = rads[k] + sum(trunc[col : col + n_parts])
+            coef = vals[0] + 1j * vals[1] if n_parts == 2 else vals[0]
+            scale = float(np.max(np.abs(coef)))
+            if not np.isfinite(radius) or radius > 0.5e-17 * max(scale, 1e-300):
+                if scale > 0 or radius > 1e-300:
                     raise InsufficientPrecision(
-                        f"{self.bits} bits: node values known only to "
-                        f"{np.max(rads) / max(scale, 1e-300):.1e} relative"
+                        f"{self.bits} bits: polynomial values known only to "
+                        f"{radius / max(scale, 1e-300):.1e} relative"
                     )
-            out.append(bz.values_to_chebyshev(mids))
-        return np.stack(out, axis=-1) if out else np.zeros((m, 0))
+            out[:, k] = coef
+            col += n_parts
+        return out
+
+
+def _coefficient_parts(flint, p, m: int) -> list:
+    """``[(midpoints as (mantissa, exponent), radius sum)]`` of the real (and imaginary)
+    monomial coefficients of ``p``, padded to ``m``."""
+    coeffs = p.coeffs() if p.degree() >= 0 else []
+    if len(coeffs) > m:
+        raise ValueError("polynomial degree exceeds the backend degree")
+    if isinstance(p, flint.acb_poly):
+        split = [[c.real for c in coeffs], [c.imag for c in coeffs]]
+    else:
+        split = [list(coeffs)]
+    out = []
+    for part in split:
+        mids = [c.mid().man_exp() for c in part] + [(0, 0)] * (m - len(part))
+        rad = math.fsum(float(c.rad()) for c in part)
+        out.append((mids, rad * (1.0 + 1e-12)))  # float() of a radius may round down
+    return out
+
+
+def _common_scale(columns: list, bits: int):
+    """Integer mantissas ``A_k`` with ``a_k ~ A_k 2^E`` per column, ``E`` chosen so that the
+    largest keeps ``bits`` bits; also ``E`` and the rounding bound ``m 2^E`` per column."""
+    ints, shifts, trunc = [], [], []
+    for mids in columns:
+        top = max((int(e) + int(man).bit_length() for man, e in mids if man), default=None)
+        if top is None:
+            ints.append([0] * len(mids))
+            shifts.append(0)
+            trunc.append(0.0)
+            continue
+        e0 = top - bits
+        col = []
+        inexact = False
+        for man, e in mids:
+            man, e = int(man), int(e)
+            if e >= e0:
+                col.append(man << (e - e0))
+            else:
+                q, r = divmod(man, 1 << (e0 - e))  # floor; error below 2^e0
+                col.append(q)
+                inexact = inexact or r != 0
+        ints.append(col)
+        shifts.append(e0)
+        trunc.append(math.ldexp(len(mids), e0) if inexact else 0.0)
+    return ints, shifts, trunc
+
+
+def _scaled_float(n: int, shift: int) -> float:
+    """``n 2^shift`` rounded once to float64 (an error beyond its range)."""
+    try:
+        if shift >= 0:
+            return float(n << shift)
+        return n / (1 << -shift)  # Python's int division rounds correctly
+    except OverflowError:
+        raise InsufficientPrecision("a Chebyshev coefficient exceeds float64") from None
+
+
+@lru_cache(maxsize=8)
+def _monomial_to_chebyshev(m: int):
+    """``4^(m-1)`` times the matrix whose column ``k`` holds the Chebyshev coefficients of
+    ``tau^k = ((1 + x)/2)^k``, as an exact ``fmpz_mat`` (``x = 2 tau - 1``).
+
+    With ``N_k = 4^k [tau^k]``: ``N_k[j] = 2 N_{k-1}[j] + N_{k-1}[j+1] + N_{k-1}[j-1]``,
+    the last term doubled for ``j = 1`` and absent for ``j = 0`` (``x T_0 = T_1``,
+    ``x T_i = (T_{i+1} + T_{i-1})/2``).
+    """
+    import flint
+
+    cols = []
+    c = [1] + [0] * (m - 1)
+    for k in range(m):
+        if k:
+            new = [0] * m
+            for j in range(min(k, m - 1) + 1):
+                v = 2 * c[j] + (c[j + 1] if j + 1 < m else 0)
+                if j == 1:
+                    v += 2 * c[0]
+                elif j >= 2:
+                    v += c[j - 1]
+                new[j] = v
+            c = new
+        cols.append([x << (2 * (m - 1 - k)) for x in c])
+    return flint.fmpz_mat(m, m, [cols[k][j] for j in range(m) for k in range(m)])
 
 
 def _falling(n: int, i: int) -> int:
