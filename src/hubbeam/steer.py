@@ -340,7 +340,7 @@ def _norm(x: np.ndarray) -> float:
     return big * float(np.linalg.norm(x / big))
 
 
-def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float):
+def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early: bool = False):
     """Simulate the plan twice, on disjoint nodes; ``(error, simulator_error, noise)``.
 
     The independent simulator (:func:`hubbeam.simulate.simulate`, which shares no code with
@@ -352,6 +352,10 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float):
     control's float64 noise), plus :func:`_noise_effect` once the plan passes. Panels are
     refined (4x, twice at most) while that distance exceeds ``0.1 tolerance``. ``tolerance``
     is the absolute error allowed on ``x(t1)``.
+
+    ``early``: when another precision would follow, a plan whose first simulation already
+    misses ``x1`` by more than ``10 tolerance`` is refused without the second one (a refusal
+    costs at most a slower plan, never a wrong one): ``(error, 0, 0)``.
     """
     from .simulate import MAX_PANELS, simulate
 
@@ -360,6 +364,8 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float):
     panels = None
     for _ in range(3):
         one = simulate(model, control, x0, (t0, t1), panels=panels, error_estimate=False)
+        if early and panels is None and _norm(one.x_final - x1) > 10.0 * tolerance:
+            return _norm(one.x_final - x1), 0.0, 0.0
         more = min(one.panels + one.panels // 2 + 1, MAX_PANELS)
         two = simulate(
             model, control, x0, (t0, t1), panels=more, nodes_per_panel=20, error_estimate=False
@@ -520,7 +526,8 @@ def steer(
     attempts: list[tuple[str, float]] = []
     best = None
     synthesis = verifying = 0.0
-    for prec in _precisions(precision, problem.n_modes, degree):
+    schedule = _precisions(precision, problem.n_modes, degree)
+    for prec in schedule:
         label = "float64" if prec == "float64" else f"arb{prec}"
         tick = time.perf_counter()
         try:
@@ -531,7 +538,8 @@ def steer(
             continue
         tock = time.perf_counter()
         synthesis += tock - tick
-        err, sim_err, noise = _verify(model, series, pa, pb, ta, tb, rtol * scale)
+        early = prec == "float64" and len(schedule) > 1
+        err, sim_err, noise = _verify(model, series, pa, pb, ta, tb, rtol * scale, early)
         verifying += time.perf_counter() - tock
         bound = err + sim_err  # the simulator's own error counts against the plan
         rel = bound / scale if np.isfinite(bound) else float("inf")
