@@ -23,6 +23,7 @@ with the physical boundary data. The functions here are written once for any bac
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -352,14 +353,41 @@ class ModalSeries:
         tl = t.astype(ld)
         x = ld(2) * (tl - ld(self.t0)) / (ld(self.t1) - ld(self.t0)) - ld(1)
         vand = np.polynomial.chebyshev.chebvander(np.clip(x, -1, 1), self.rigid.shape[0] - 1)
-        val = vand @ self.rigid[:, column].astype(ld)
+        val = _extended_product(vand, self.rigid[:, column : column + 1])[:, 0]
         if self.modal is not None and self.modal.shape[1]:
-            g_re = vand @ self.modal[:, :, column].real.astype(ld)
-            g_im = vand @ self.modal[:, :, column].imag.astype(ld)
+            g = _extended_product(
+                vand,
+                np.concatenate([self.modal[:, :, column].real, self.modal[:, :, column].imag], 1),
+            )
+            g_re, g_im = g[:, : self.omega.size], g[:, self.omega.size :]
             phase = np.outer(tl - ld(self.t0), self.omega.astype(ld))
             val = val + np.sum(np.cos(phase) * g_re, axis=1) - np.sum(np.sin(phase) * g_im, axis=1)
         diff = (v64 - val).astype(float)
         return float(np.sqrt(np.mean(diff**2)))
+
+
+def _extended_product(vand: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``vand @ c`` in ``longdouble``, accurate to about ``2^-74 sum |vand| |c|``.
+
+    ``vand`` (``longdouble``, entries in ``[-1, 1]``) and ``c`` (float64) are split into a
+    head of ``b`` bits and a tail, ``b = (52 - ceil(log2 m)) // 2``, so that the product of
+    the heads is exact in float64 whatever the summation order (integers times one power of
+    two, partial sums below ``2^53``); the three products with a tail carry a float64
+    rounding of a size ``2^-b`` smaller. Four float64 BLAS products instead of one
+    ``longdouble`` product (which numpy computes without BLAS, 50-100x slower).
+    """
+    m = vand.shape[1]
+    b = (52 - max(1, math.ceil(math.log2(m)))) // 2
+    vh = vand.astype(float)
+    vl = (vand - vh).astype(float)
+    v1 = np.round(vh * 2.0**b) / 2.0**b  # exact: at most b + 1 bits
+    v2 = (vh - v1) + vl
+    big = np.max(np.abs(c), axis=0)
+    e = np.frexp(np.where(big > 0, big, 1.0))[1] - b
+    c1 = np.ldexp(np.round(np.ldexp(c, -e)), e)
+    c2 = c - c1
+    ld = np.longdouble
+    return ((v1 @ c1).astype(ld) + (v1 @ c2).astype(ld)) + ((v2 @ c1).astype(ld) + (v2 @ c2))
 
 
 #: Points per chunk of the Clenshaw loop (a few arrays of this size stay in cache).
