@@ -686,3 +686,72 @@ def test_modal_controls_float64_exact_reference(js):
         scale = max(abs(complex(peval(ref, Q(t)))) for t in TAU_Q) + 1
         for t, v in zip(TAU_Q, _values(g, TAU_Q), strict=True):
             assert abs(v - complex(peval(ref, Q(t)))) <= 1e-12 * scale
+
+
+def _mp_series(series: ModalSeries, t: float, column: int = 0) -> float:
+    """The series at ``t`` in 60-digit arithmetic (mpmath), from its float64 coefficients."""
+    with mpmath.workdps(60):
+        tt = mpmath.mpf(t)
+        x = 2 * (tt - mpmath.mpf(series.t0)) / (mpmath.mpf(series.t1) - mpmath.mpf(series.t0)) - 1
+        cheb = [mpmath.chebyt(i, x) for i in range(series.rigid.shape[0])]
+        val = mpmath.fsum(mpmath.mpf(c) * p for c, p in zip(series.rigid[:, column], cheb))
+        if series.modal is not None:
+            for j, w in enumerate(series.omega):
+                g = mpmath.fsum(mpmath.mpc(c) * p for c, p in zip(series.modal[:, j, column], cheb))
+                val += (g * mpmath.expj(mpmath.mpf(w) * (tt - mpmath.mpf(series.t0)))).real
+        return float(val)
+
+
+def test_modal_series_large_phases_are_accurate():
+    """Phases of 1e5 rad: the reduced, exactly formed phase keeps the values to ~1e-15."""
+    rng = np.random.default_rng(11)
+    m = 12
+    omega = np.array([3.0e3, 4.1e4, 9.9e4])
+    rigid = rng.normal(size=(m, 1))
+    modal = rng.normal(size=(m, 3, 1)) + 1j * rng.normal(size=(m, 3, 1))
+    series = ModalSeries(0.3, 1.3, rigid, modal, omega)
+    t = np.array([0.3, 0.3 + 1e-7, 0.77777, 1.2999999, 1.3])
+    got = series(t)[0]
+    ref = np.array([_mp_series(series, float(x)) for x in t])
+    size = np.abs(rigid).sum() + np.abs(modal).sum()
+    assert np.max(np.abs(got - ref)) <= 4e-16 * size * m
+
+
+def test_modal_series_chunks_and_any_shape_agree_with_pointwise():
+    """More points than one chunk, in any shape: the same values as point by point."""
+    rng = np.random.default_rng(12)
+    m, n, k = 40, 5, 3
+    omega = np.linspace(5.0, 900.0, n)
+    rigid = rng.normal(size=(m, k))
+    modal = rng.normal(size=(m, n, k)) + 1j * rng.normal(size=(m, n, k))
+    series = ModalSeries(0.0, 2.0, rigid, modal, omega)
+    t = rng.uniform(0.0, 2.0, size=(3, 7001))
+    got = series(t)
+    assert got.shape == (k, 3, 7001)
+    for idx in [(0, 0), (1, 4095), (1, 4096), (2, 7000)]:
+        one = series(np.array([t[idx]]))[:, 0]
+        assert np.allclose(got[(slice(None), *idx)], one, rtol=0, atol=1e-13 * np.abs(one).max())
+    rigid_only = ModalSeries(0.0, 2.0, rigid[:, :1])
+    big = rng.uniform(0.0, 2.0, 20000)
+    ref = np.polynomial.chebyshev.chebval(big - 1.0, rigid[:, 0])
+    assert np.allclose(rigid_only(big)[0], ref, rtol=0, atol=1e-13 * np.abs(rigid[:, 0]).sum())
+
+
+def test_rounding_noise_reference_matches_longdouble():
+    """The split-product reference gives the RMS a plain longdouble evaluation gives."""
+    rng = np.random.default_rng(13)
+    m, n = 60, 4
+    omega = np.array([10.0, 300.0, 2000.0, 7000.0])
+    rigid = rng.normal(size=(m, 1)) * 1e3
+    modal = (rng.normal(size=(m, n, 1)) + 1j * rng.normal(size=(m, n, 1))) * 1e3
+    series = ModalSeries(0.0, 1.0, rigid, modal, omega)
+    ld = np.longdouble
+    t = np.linspace(0.0, 1.0, 1001)
+    x = np.clip(ld(2) * t.astype(ld) - ld(1), -1, 1)
+    vand = np.polynomial.chebyshev.chebvander(x, m - 1)
+    ref = vand @ rigid[:, 0].astype(ld)
+    ph = np.outer(t.astype(ld), omega.astype(ld))
+    ref += np.sum(np.cos(ph) * (vand @ modal[:, :, 0].real.astype(ld)), axis=1)
+    ref -= np.sum(np.sin(ph) * (vand @ modal[:, :, 0].imag.astype(ld)), axis=1)
+    rms = float(np.sqrt(np.mean(((series(t)[0] - ref).astype(float)) ** 2)))
+    assert series.rounding_noise() == pytest.approx(rms, rel=1e-3)

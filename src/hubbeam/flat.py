@@ -325,7 +325,7 @@ class ModalSeries:
             if not n:
                 out[:, a : a + c] = parts
                 continue
-            phase = np.multiply.outer(self.omega, tt - self.t0)  # (N, c)
+            phase = _reduced_phase(self.omega, tt, self.t0)  # (N, c), in [-pi, pi]
             g = parts[k:].reshape(2, n, k, c)
             val = parts[:k] + np.einsum("nc,nkc->kc", np.cos(phase), g[0])
             val -= np.einsum("nc,nkc->kc", np.sin(phase), g[1])
@@ -388,6 +388,42 @@ def _extended_product(vand: np.ndarray, c: np.ndarray) -> np.ndarray:
     c2 = c - c1
     ld = np.longdouble
     return ((v1 @ c1).astype(ld) + (v1 @ c2).astype(ld)) + ((v2 @ c1).astype(ld) + (v2 @ c2))
+
+
+#: ``2 pi = _TWO_PI[0] + _TWO_PI[1] + _TWO_PI[2]`` to about 1e-32; the first two have 26
+#: significant bits, so that ``k`` times them is exact for ``|k| < 2^27``.
+_TWO_PI = (6.283185243606567, 6.357301884918343e-08, 2.4492935982947064e-16)
+_SPLITTER = 134217729.0  # 2**27 + 1
+
+
+def _two_prod(a, b):
+    """``a * b = p + e`` exactly (Dekker), elementwise."""
+    p = a * b
+    c = _SPLITTER * a
+    ah = c - (c - a)
+    c = _SPLITTER * b
+    bh = c - (c - b)
+    al, bl = a - ah, b - bh
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+def _reduced_phase(omega: np.ndarray, t: np.ndarray, t0: float) -> np.ndarray:
+    """``omega_j (t - t0)`` reduced to ``[-pi, pi]``, shape ``(N, t.size)``.
+
+    The time difference and the product are formed exactly (two-sum, Dekker's product) and
+    the multiple of ``2 pi`` is taken off in three exact steps (Cody-Waite), so the reduced
+    phase is accurate to a few units of ``1e-16`` rad however large ``omega (t - t0)`` is
+    (plain float64 carries ``1e-16 omega (t - t0)``), and ``cos``/``sin`` stay on their
+    fast path for small arguments.
+    """
+    d = t - t0
+    bb = d - t
+    d_lo = (t - (d - bb)) + (-t0 - bb)
+    p, e = _two_prod(omega[:, None], d[None, :])
+    e += omega[:, None] * d_lo[None, :]
+    k = np.round(p * (1.0 / (2.0 * math.pi)))
+    c1, c2, c3 = _TWO_PI
+    return ((p - k * c1) - k * c2) + (e - k * c3)
 
 
 #: Points per chunk of the Clenshaw loop (a few arrays of this size stay in cache).
