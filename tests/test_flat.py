@@ -694,10 +694,12 @@ def _mp_series(series: ModalSeries, t: float, column: int = 0) -> float:
         tt = mpmath.mpf(t)
         x = 2 * (tt - mpmath.mpf(series.t0)) / (mpmath.mpf(series.t1) - mpmath.mpf(series.t0)) - 1
         cheb = [mpmath.chebyt(i, x) for i in range(series.rigid.shape[0])]
-        val = mpmath.fsum(mpmath.mpf(c) * p for c, p in zip(series.rigid[:, column], cheb))
+        rigid = series.rigid[:, column]
+        val = mpmath.fsum(mpmath.mpf(c) * p for c, p in zip(rigid, cheb, strict=True))
         if series.modal is not None:
             for j, w in enumerate(series.omega):
-                g = mpmath.fsum(mpmath.mpc(c) * p for c, p in zip(series.modal[:, j, column], cheb))
+                coef = series.modal[:, j, column]
+                g = mpmath.fsum(mpmath.mpc(c) * p for c, p in zip(coef, cheb, strict=True))
                 val += (g * mpmath.expj(mpmath.mpf(w) * (tt - mpmath.mpf(series.t0)))).real
         return float(val)
 
