@@ -622,3 +622,21 @@ def test_timing_splits_the_plan_time():
     assert tm.synthesis > 0 and tm.verification > 0
     assert tm.synthesis + tm.verification <= tm.total
     assert tm.total == m.plan_time
+
+
+def test_physical_outputs_in_chunks_match_one_call(monkeypatch):
+    """Torque, tip and root moment over many times equal the unchunked evaluation."""
+    import sys
+
+    import hubbeam.plan as plan_module
+
+    steer_module = sys.modules["hubbeam.steer"]
+    model = HubBeam(BEAM, 4)
+    m = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)
+    t = np.linspace(-0.1, 2.1, 3 * 101).reshape(3, 101)
+    whole = {q: plan_module.physical(m, q, t) for q in ("torque", "tip_deflection", "root_moment")}
+    monkeypatch.setattr(steer_module, "_OUTPUT_CHUNK", 37)
+    for q, ref in whole.items():
+        got = getattr(m, q)(t)
+        assert got.shape == t.shape
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())

@@ -205,6 +205,18 @@ class Maneuver(PhysicalOutputs):
 
     __call__ = control
 
+    def torque(self, t: object) -> np.ndarray:
+        """Hub torque [N m] along the plan (needs the hub inertia); in chunks of time."""
+        return _in_chunks(self, "torque", t)
+
+    def tip_deflection(self, t: object) -> np.ndarray:
+        """Tip deflection ``w(l, t)`` [m] along the plan (needs mode shapes); in chunks."""
+        return _in_chunks(self, "tip_deflection", t)
+
+    def root_moment(self, t: object) -> np.ndarray:
+        """Root bending moment ``EI w_xx(0, t)`` [N m] (needs mode shapes); in chunks."""
+        return _in_chunks(self, "root_moment", t)
+
     @cached_property
     def _state_series(self) -> tuple[ModalSeries, bool]:
         return _in_backend(self._precision, self.trajectory, self._problem, "state")
@@ -293,6 +305,25 @@ class Maneuver(PhysicalOutputs):
         """``int_{t0}^{t1} v(t)^2 dt`` [rad^2/s^3]."""
         nodes, weights = self._quadrature
         return float(weights @ self._control(nodes)[0] ** 2)
+
+
+#: Times per chunk of the physical outputs: the state of one chunk (``n_states`` rows)
+#: stays small however many times are asked for.
+_OUTPUT_CHUNK = 16384
+
+
+def _in_chunks(plan, quantity: str, t: object) -> np.ndarray:
+    """:func:`hubbeam.plan.physical` over chunks of the (flattened) times."""
+    from .plan import physical
+
+    tt = val.finite_times("t", t)
+    flat = tt.ravel()
+    if flat.size <= _OUTPUT_CHUNK:
+        return physical(plan, quantity, tt)
+    out = np.empty(flat.size)
+    for a in range(0, flat.size, _OUTPUT_CHUNK):
+        out[a : a + _OUTPUT_CHUNK] = physical(plan, quantity, flat[a : a + _OUTPUT_CHUNK])
+    return out.reshape(tt.shape)
 
 
 def _refined_peak(f, grid: np.ndarray) -> float:
