@@ -39,12 +39,19 @@ UNIT = Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5)
 
 def best(fn, repeat: int = 3) -> float:
     """Minimum wall time of ``fn()`` over ``repeat`` calls [s]."""
-    out = np.inf
+    return best_with_result(fn, repeat)[0]
+
+
+def best_with_result(fn, repeat: int = 3):
+    """Minimum wall time of ``fn()`` over ``repeat`` calls [s], and that call's result."""
+    out, result = np.inf, None
     for _ in range(repeat):
         t = time.perf_counter()
-        fn()
-        out = min(out, time.perf_counter() - t)
-    return out
+        r = fn()
+        dt = time.perf_counter() - t
+        if dt < out:
+            out, result = dt, r
+    return out, result
 
 
 def van_loan(model: HubBeam, x0: np.ndarray, x1: np.ndarray, T: float) -> np.ndarray:
@@ -76,12 +83,13 @@ def plan_row(model, x0, x1, T, **kw):
         m = steer(model, x0, x1, 0.0, T, **kw)
     except PrecisionError as exc:
         return np.nan, np.nan, str(exc).split(";")[0]
-    t_h = best(lambda: steer(model, x0, x1, 0.0, T, **kw), repeats(m.plan_time))
+    t_h, m = best_with_result(lambda: steer(model, x0, x1, 0.0, T, **kw), repeats(m.plan_time))
     t_v = best(lambda: van_loan(model, x0, x1, T), 5)
     return t_h, t_v, m
 
 
 def split(m) -> str:
+    """``synthesis / verification`` [ms] of the fastest run (``Maneuver.timing``)."""
     tm = getattr(m, "timing", None)
     if tm is None:
         return "-"
