@@ -757,3 +757,14 @@ def test_rounding_noise_reference_matches_longdouble():
     ref -= np.sum(np.sin(ph) * (vand @ modal[:, :, 0].imag.astype(ld)), axis=1)
     rms = float(np.sqrt(np.mean(((series(t)[0] - ref).astype(float)) ** 2)))
     assert series.rounding_noise() == pytest.approx(rms, rel=1e-3)
+
+
+def test_rigid_series_is_numpys_chebval_to_the_last_bit():
+    """The chunked Clenshaw loop repeats numpy's recurrence exactly (same rounding)."""
+    rng = np.random.default_rng(14)
+    for m in (1, 2, 3, 40, 165):
+        rigid = rng.normal(size=(m, 2)) * 10.0 ** rng.integers(-3, 4, size=(m, 1))
+        series = ModalSeries(0.5, 2.5, rigid)
+        t = rng.uniform(0.5, 2.5, 10000)
+        ref = np.polynomial.chebyshev.chebval((t - 0.5) * 1.0 - 1.0, rigid)
+        assert np.array_equal(series(t), ref)

@@ -437,25 +437,33 @@ def _chunk_size(m: int, modal_parts: int) -> int:
 
 
 def _clenshaw(c: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``sum_i c[i, k] T_i(x)`` for each column ``k`` (Clenshaw), shape ``(K, x.size)``."""
+    """``sum_i c[i, k] T_i(x)`` for each column ``k``, shape ``(K, x.size)``.
+
+    Clenshaw's recurrence in exactly the form (and order of operations) of
+    :func:`numpy.polynomial.chebyshev.chebval`, so the values are the same to the last
+    bit; here on a chunk of points that stays in cache, with buffers reused.
+    """
     m, k = c.shape
     out = np.empty((k, x.size))
-    twox = 2.0 * x
-    b1 = np.empty_like(x)
-    b2 = np.empty_like(x)
+    if m == 1:
+        out[:] = c[0][:, None]
+        return out
+    x2 = 2.0 * x
+    c0 = np.empty_like(x)
+    c1 = np.empty_like(x)
     tmp = np.empty_like(x)
     for col in range(k):
         cc = c[:, col].tolist()
-        b1.fill(0.0)
-        b2.fill(0.0)
-        for i in range(m - 1, 0, -1):
-            np.multiply(twox, b1, out=tmp)
-            tmp -= b2
-            tmp += cc[i]
-            b1, b2, tmp = tmp, b1, b2
-        np.multiply(x, b1, out=tmp)
-        tmp -= b2
-        tmp += cc[0]
+        c0.fill(cc[-2])
+        c1.fill(cc[-1])
+        for i in range(3, m + 1):
+            # tmp = c0; c0 = c[-i] - c1; c1 = tmp + c1 * x2
+            np.multiply(c1, x2, out=tmp)
+            np.subtract(cc[-i], c1, out=c1)
+            tmp += c0
+            c0, c1, tmp = c1, tmp, c0
+        np.multiply(c1, x, out=tmp)
+        tmp += c0
         out[col] = tmp
     return out
 
