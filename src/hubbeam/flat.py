@@ -299,11 +299,12 @@ class ModalSeries:
         m, k = self.rigid.shape
         n = self._n_modes
         out = np.empty((k, flat.size))
-        scale = 2.0 / (self.t1 - self.t0)
+        span = self.t1 - self.t0  # x = 2 (t - t0) / span - 1: one rounding before the -1
         if not n and k <= 4:
             for a in range(0, flat.size, _CLENSHAW_CHUNK):
                 x = flat[a : a + _CLENSHAW_CHUNK] - self.t0
-                x *= scale
+                x *= 2.0
+                x /= span
                 x -= 1.0
                 np.clip(x, -1.0, 1.0, out=x)
                 out[:, a : a + x.size] = _clenshaw(self.rigid, x)
@@ -317,7 +318,8 @@ class ModalSeries:
             v = vand[:, :c]
             x = v[1] if m > 1 else np.empty(c)
             np.subtract(tt, self.t0, out=x)
-            x *= scale
+            x *= 2.0
+            x /= span
             x -= 1.0
             np.clip(x, -1.0, 1.0, out=x)
             _chebyshev_rows(v, x)
