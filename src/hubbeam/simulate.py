@@ -227,7 +227,9 @@ def simulate(
     n_coarse = max(1, (3 * n) // 4)
 
     rules = (_gauss(n), _gauss(n_coarse)) if error_estimate else (_gauss(n),)
-    integrals = _interval_integrals(model, control, grid, counts, rules)
+    # the blocks are sized for both rules either way, so the fine result does not depend on
+    # whether the coarse one is computed
+    integrals = _interval_integrals(model, control, grid, counts, rules, n + n_coarse)
     fine = _propagate(model, x0, grid, integrals[0])
 
     pick = np.searchsorted(grid, out_t)
@@ -461,8 +463,11 @@ def _interval_integrals(
     grid: np.ndarray,
     counts: np.ndarray,
     rules: tuple[tuple[np.ndarray, np.ndarray], ...],
+    plan_nodes: int | None = None,
 ) -> list[_Integrals]:
     """The integrals of every interval for each Gauss rule (same panels, shared phases).
+
+    ``plan_nodes`` (default: the rules' nodes per panel together) sizes the blocks.
 
     For the node ``s`` at offset ``u_g = (1 - g) / 2`` in panel ``m = q B + r`` of an
     interval ending at ``tau`` with panel width ``h``, ``tau - s = h (q B + r + u_g)``, so
@@ -479,7 +484,9 @@ def _interval_integrals(
     n_int = counts.size
     h_int = np.diff(grid) / counts
     ends = grid[1:]
-    plan = _plan(h_int, counts, n_modes, sum(g.size for g, _ in rules))
+    if plan_nodes is None:
+        plan_nodes = sum(g.size for g, _ in rules)
+    plan = _plan(h_int, counts, n_modes, plan_nodes)
     acc = [
         _Integrals(np.zeros(n_int), np.zeros(n_int), np.zeros((n_modes, n_int), dtype=complex))
         for _ in rules
