@@ -354,7 +354,12 @@ class ModalSeries:
             return float(4 * np.finfo(float).eps * coef * (1 + self.rigid.shape[0]))
         tl = t.astype(ld)
         x = ld(2) * (tl - ld(self.t0)) / (ld(self.t1) - ld(self.t0)) - ld(1)
-        vand = np.polynomial.chebyshev.chebvander(np.clip(x, -1, 1), self.rigid.shape[0] - 1)
+        rows = np.empty((self.rigid.shape[0], samples), dtype=ld)
+        xc = np.clip(x, -1, 1)
+        if rows.shape[0] > 1:
+            rows[1] = xc
+        _chebyshev_rows(rows, xc)
+        vand = rows.T
         val = _extended_product(vand, self.rigid[:, column : column + 1])[:, 0]
         if self.modal is not None and self.modal.shape[1]:
             g = _extended_product(
