@@ -23,6 +23,7 @@ with the physical boundary data. The functions here are written once for any bac
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -270,30 +271,67 @@ class ModalSeries:
         m = self.modal.shape[0]
         return np.ascontiguousarray(self.modal.imag.reshape(m, -1))
 
+    @cached_property
+    def _coefficients(self) -> np.ndarray:
+        """All float64 coefficients as one matrix, shape ``(K + 2 N K, m)`` (cached once).
+
+        Rows: the K rigid parts, then the real and the imaginary parts of ``G_jk`` (mode
+        major), so that one matrix product gives every part at a chunk of points.
+        """
+        parts = [self.rigid]
+        if self._n_modes:
+            parts += [self._modal_re, self._modal_im]
+        return np.ascontiguousarray(np.concatenate(parts, axis=1).T)
+
+    @property
+    def _n_modes(self) -> int:
+        return 0 if self.modal is None else int(self.modal.shape[1])
+
     def __call__(self, t: object) -> np.ndarray:
-        """Values, shape ``(K,) + t.shape``."""
+        """Values, shape ``(K,) + t.shape``.
+
+        Evaluated in chunks of points (bounded memory, in cache): the Chebyshev polynomials
+        ``T_0..T_{m-1}`` by their three-term recurrence, one matrix product with the cached
+        coefficients for every part at once, then the phases ``e^{i w_j (t - t0)}``.
+        """
         t = np.asarray(t, dtype=float)
         flat = t.ravel()
         m, k = self.rigid.shape
-        if self.modal is None or not self.modal.shape[1]:
-            x = 2.0 * (flat - self.t0) / (self.t1 - self.t0) - 1.0
-            vals = np.polynomial.chebyshev.chebval(np.clip(x, -1.0, 1.0), self.rigid)
-            return np.asarray(vals).reshape((k, *t.shape))
+        n = self._n_modes
         out = np.empty((k, flat.size))
-        chunk = 4096
+        span = self.t1 - self.t0  # x = 2 (t - t0) / span - 1: one rounding before the -1
+        if not n and k <= 4:
+            for a in range(0, flat.size, _CLENSHAW_CHUNK):
+                x = flat[a : a + _CLENSHAW_CHUNK] - self.t0
+                x *= 2.0
+                x /= span
+                x -= 1.0
+                np.clip(x, -1.0, 1.0, out=x)
+                out[:, a : a + x.size] = _clenshaw(self.rigid, x)
+            return out.reshape((k, *t.shape))
+        coef = self._coefficients
+        chunk = _chunk_size(m, n * k)
+        vand = np.empty((m, min(chunk, flat.size)))
         for a in range(0, flat.size, chunk):
             tt = flat[a : a + chunk]
-            x = 2.0 * (tt - self.t0) / (self.t1 - self.t0) - 1.0
-            vand = np.polynomial.chebyshev.chebvander(np.clip(x, -1.0, 1.0), m - 1)
-            val = vand @ self.rigid
-            if self.modal is not None and self.modal.shape[1]:
-                n = self.modal.shape[1]
-                g_re = (vand @ self._modal_re).reshape(tt.size, n, k)
-                g_im = (vand @ self._modal_im).reshape(tt.size, n, k)
-                phase = np.outer(tt - self.t0, self.omega)
-                val = val + np.einsum("mn,mnk->mk", np.cos(phase), g_re)
-                val = val - np.einsum("mn,mnk->mk", np.sin(phase), g_im)
-            out[:, a : a + chunk] = val.T
+            c = tt.size
+            v = vand[:, :c]
+            x = v[1] if m > 1 else np.empty(c)
+            np.subtract(tt, self.t0, out=x)
+            x *= 2.0
+            x /= span
+            x -= 1.0
+            np.clip(x, -1.0, 1.0, out=x)
+            _chebyshev_rows(v, x)
+            parts = coef @ v  # (K + 2 N K, c)
+            if not n:
+                out[:, a : a + c] = parts
+                continue
+            phase = _reduced_phase(self.omega, tt, self.t0)  # (N, c), in [-pi, pi]
+            g = parts[k:].reshape(2, n, k, c)
+            val = parts[:k] + np.einsum("nc,nkc->kc", np.cos(phase), g[0])
+            val -= np.einsum("nc,nkc->kc", np.sin(phase), g[1])
+            out[:, a : a + c] = val
         return out.reshape((k, *t.shape))
 
     def rounding_noise(self, samples: int = 1001, column: int = 0) -> float:
@@ -316,12 +354,132 @@ class ModalSeries:
             return float(4 * np.finfo(float).eps * coef * (1 + self.rigid.shape[0]))
         tl = t.astype(ld)
         x = ld(2) * (tl - ld(self.t0)) / (ld(self.t1) - ld(self.t0)) - ld(1)
-        vand = np.polynomial.chebyshev.chebvander(np.clip(x, -1, 1), self.rigid.shape[0] - 1)
-        val = vand @ self.rigid[:, column].astype(ld)
+        rows = np.empty((self.rigid.shape[0], samples), dtype=ld)
+        xc = np.clip(x, -1, 1)
+        if rows.shape[0] > 1:
+            rows[1] = xc
+        _chebyshev_rows(rows, xc)
+        vand = rows.T
+        val = _extended_product(vand, self.rigid[:, column : column + 1])[:, 0]
         if self.modal is not None and self.modal.shape[1]:
-            g_re = vand @ self.modal[:, :, column].real.astype(ld)
-            g_im = vand @ self.modal[:, :, column].imag.astype(ld)
+            g = _extended_product(
+                vand,
+                np.concatenate([self.modal[:, :, column].real, self.modal[:, :, column].imag], 1),
+            )
+            g_re, g_im = g[:, : self.omega.size], g[:, self.omega.size :]
             phase = np.outer(tl - ld(self.t0), self.omega.astype(ld))
             val = val + np.sum(np.cos(phase) * g_re, axis=1) - np.sum(np.sin(phase) * g_im, axis=1)
         diff = (v64 - val).astype(float)
         return float(np.sqrt(np.mean(diff**2)))
+
+
+def _extended_product(vand: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``vand @ c`` in ``longdouble``, accurate to about ``2^-74 sum |vand| |c|``.
+
+    ``vand`` (``longdouble``, entries in ``[-1, 1]``) and ``c`` (float64) are split into a
+    head of ``b`` bits and a tail, ``b = (52 - ceil(log2 m)) // 2``, so that the product of
+    the heads is exact in float64 whatever the summation order (integers times one power of
+    two, partial sums below ``2^53``); the three products with a tail carry a float64
+    rounding of a size ``2^-b`` smaller. Four float64 BLAS products instead of one
+    ``longdouble`` product (which numpy computes without BLAS, 50-100x slower).
+    """
+    m = vand.shape[1]
+    b = (52 - max(1, math.ceil(math.log2(m)))) // 2
+    vh = vand.astype(float)
+    vl = (vand - vh).astype(float)
+    v1 = np.round(vh * 2.0**b) / 2.0**b  # exact: at most b + 1 bits
+    v2 = (vh - v1) + vl
+    big = np.max(np.abs(c), axis=0)
+    e = np.frexp(np.where(big > 0, big, 1.0))[1] - b
+    c1 = np.ldexp(np.round(np.ldexp(c, -e)), e)
+    c2 = c - c1
+    ld = np.longdouble
+    return ((v1 @ c1).astype(ld) + (v1 @ c2).astype(ld)) + ((v2 @ c1).astype(ld) + (v2 @ c2))
+
+
+#: ``2 pi = _TWO_PI[0] + _TWO_PI[1] + _TWO_PI[2]`` to about 1e-32; the first two have 26
+#: significant bits, so that ``k`` times them is exact for ``|k| < 2^27``.
+_TWO_PI = (6.283185243606567, 6.357301884918343e-08, 2.4492935982947064e-16)
+_SPLITTER = 134217729.0  # 2**27 + 1
+
+
+def _two_prod(a, b):
+    """``a * b = p + e`` exactly (Dekker), elementwise."""
+    p = a * b
+    c = _SPLITTER * a
+    ah = c - (c - a)
+    c = _SPLITTER * b
+    bh = c - (c - b)
+    al, bl = a - ah, b - bh
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+def _reduced_phase(omega: np.ndarray, t: np.ndarray, t0: float) -> np.ndarray:
+    """``omega_j (t - t0)`` reduced to ``[-pi, pi]``, shape ``(N, t.size)``.
+
+    The time difference and the product are formed exactly (two-sum, Dekker's product) and
+    the multiple of ``2 pi`` is taken off in three exact steps (Cody-Waite), so the reduced
+    phase is accurate to a few units of ``1e-16`` rad however large ``omega (t - t0)`` is
+    (plain float64 carries ``1e-16 omega (t - t0)``), and ``cos``/``sin`` stay on their
+    fast path for small arguments.
+    """
+    d = t - t0
+    bb = d - t
+    d_lo = (t - (d - bb)) + (-t0 - bb)
+    p, e = _two_prod(omega[:, None], d[None, :])
+    e += omega[:, None] * d_lo[None, :]
+    k = np.round(p * (1.0 / (2.0 * math.pi)))
+    c1, c2, c3 = _TWO_PI
+    return ((p - k * c1) - k * c2) + (e - k * c3)
+
+
+#: Points per chunk of the Clenshaw loop (a few arrays of this size stay in cache).
+_CLENSHAW_CHUNK = 8192
+
+
+def _chunk_size(m: int, modal_parts: int) -> int:
+    """Points per chunk of the matrix route: the Chebyshev rows and the parts within ~4 MiB."""
+    per_point = 8 * (m + 3 * modal_parts + 8)
+    return int(min(max(256, (1 << 22) // per_point), 8192))
+
+
+def _clenshaw(c: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``sum_i c[i, k] T_i(x)`` for each column ``k``, shape ``(K, x.size)``.
+
+    Clenshaw's recurrence in exactly the form (and order of operations) of
+    :func:`numpy.polynomial.chebyshev.chebval`, so the values are the same to the last
+    bit; here on a chunk of points that stays in cache, with buffers reused.
+    """
+    m, k = c.shape
+    out = np.empty((k, x.size))
+    if m == 1:
+        out[:] = c[0][:, None]
+        return out
+    x2 = 2.0 * x
+    c0 = np.empty_like(x)
+    c1 = np.empty_like(x)
+    tmp = np.empty_like(x)
+    for col in range(k):
+        cc = c[:, col].tolist()
+        c0.fill(cc[-2])
+        c1.fill(cc[-1])
+        for i in range(3, m + 1):
+            # tmp = c0; c0 = c[-i] - c1; c1 = tmp + c1 * x2
+            np.multiply(c1, x2, out=tmp)
+            np.subtract(cc[-i], c1, out=c1)
+            tmp += c0
+            c0, c1, tmp = c1, tmp, c0
+        np.multiply(c1, x, out=tmp)
+        tmp += c0
+        out[col] = tmp
+    return out
+
+
+def _chebyshev_rows(v: np.ndarray, x: np.ndarray) -> None:
+    """Fill ``v[i] = T_i(x)`` in place; ``v[1]`` already holds ``x`` when there are 2 rows."""
+    v[0] = 1.0
+    if v.shape[0] > 1:
+        twox = 2.0 * x
+        for i in range(2, v.shape[0]):
+            np.multiply(twox, v[i - 1], out=v[i])
+            v[i] -= v[i - 2]

@@ -107,7 +107,8 @@ class Simulation:
     error_estimate : float
         Absolute 2-norm estimate of the integration error in ``x_final``: the difference from
         the same panels integrated with a coarser Gauss-Legendre rule. Rounding (about
-        ``1e-16 |x|``, more for very long spans) is not included.
+        ``1e-16 |x|``, more for very long spans) is not included. NaN for a simulation run
+        with ``error_estimate=False``.
     panels : int
         Number of Gauss-Legendre panels used over ``[t0, t1]``.
     nodes_per_panel : int
@@ -160,6 +161,7 @@ def simulate(
     panels: int | None = None,
     nodes_per_panel: int = 16,
     breakpoints: object = None,
+    error_estimate: bool = True,
 ) -> Simulation:
     """Integrate (2.1) exactly (to quadrature accuracy) under the input ``v = control(t)``.
 
@@ -187,6 +189,11 @@ def simulate(
     breakpoints : array_like, optional
         Times in ``[t0, t1]`` (any order, repeats allowed) where the control may have a
         kink or jump; panels are aligned to them. They are not output times.
+    error_estimate : bool, optional
+        Integrate again with the coarser rule for :attr:`Simulation.error_estimate`
+        (default). ``False`` skips it (``error_estimate`` is then NaN): for a caller that
+        estimates the error otherwise, for instance by a second simulation on other nodes,
+        at about 40% fewer evaluations of ``control``.
 
     Returns
     -------
@@ -219,15 +226,19 @@ def simulate(
     counts = _panel_counts(grid, h_target)
     n_coarse = max(1, (3 * n) // 4)
 
-    rules = (_gauss(n), _gauss(n_coarse))
-    integrals = _interval_integrals(model, control, grid, counts, rules)
+    rules = (_gauss(n), _gauss(n_coarse)) if error_estimate else (_gauss(n),)
+    # the blocks are sized for both rules either way, so the fine result does not depend on
+    # whether the coarse one is computed
+    integrals = _interval_integrals(model, control, grid, counts, rules, n + n_coarse)
     fine = _propagate(model, x0, grid, integrals[0])
-    coarse = _propagate(model, x0, grid, integrals[1])
 
     pick = np.searchsorted(grid, out_t)
     x = np.ascontiguousarray(fine[:, pick])
     x_final = fine[:, -1].copy()
-    est = float(np.linalg.norm(x_final - coarse[:, -1]))
+    est = float("nan")
+    if error_estimate:
+        coarse = _propagate(model, x0, grid, integrals[1])
+        est = float(np.linalg.norm(x_final - coarse[:, -1]))
     t_out = out_t.copy()
     for arr in (t_out, x, x_final):
         arr.setflags(write=False)
@@ -452,8 +463,11 @@ def _interval_integrals(
     grid: np.ndarray,
     counts: np.ndarray,
     rules: tuple[tuple[np.ndarray, np.ndarray], ...],
+    plan_nodes: int | None = None,
 ) -> list[_Integrals]:
     """The integrals of every interval for each Gauss rule (same panels, shared phases).
+
+    ``plan_nodes`` (default: the rules' nodes per panel together) sizes the blocks.
 
     For the node ``s`` at offset ``u_g = (1 - g) / 2`` in panel ``m = q B + r`` of an
     interval ending at ``tau`` with panel width ``h``, ``tau - s = h (q B + r + u_g)``, so
@@ -470,7 +484,9 @@ def _interval_integrals(
     n_int = counts.size
     h_int = np.diff(grid) / counts
     ends = grid[1:]
-    plan = _plan(h_int, counts, n_modes, sum(g.size for g, _ in rules))
+    if plan_nodes is None:
+        plan_nodes = sum(g.size for g, _ in rules)
+    plan = _plan(h_int, counts, n_modes, plan_nodes)
     acc = [
         _Integrals(np.zeros(n_int), np.zeros(n_int), np.zeros((n_modes, n_int), dtype=complex))
         for _ in rules
