@@ -54,7 +54,9 @@ def beam_file(tmp_path, **changes):
 @pytest.fixture(scope="module")
 def slew_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("slew") / "out"
-    assert call("slew", "--modes", "4", "--out", str(out)) == 0
+    # the paper's polynomial: its 60-mode residual (7.7e-17 m at the tip) leaves the export's
+    # own error visible (the optimal default trades 1e-10 J of spillover for less torque)
+    assert call("slew", "--modes", "4", "--trajectory", "paper", "--out", str(out)) == 0
     return out
 
 

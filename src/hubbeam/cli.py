@@ -209,11 +209,32 @@ TRAJECTORIES = {
     "robust": lambda: RobustPolynomial(2),
     "optimal": lambda: None,  # built from --objective, --robust, --max-residual, --smooth
 }
-#: Default of ``--trajectory``: the optimal member of the family (least peak torque, the
-#: worst residual over ``--robust`` reported).
+#: Default of ``slew --trajectory``: the optimal member of the family (least peak torque,
+#: the worst residual over ``--robust`` reported), for slews of at most
+#: :data:`OPTIMAL_MAX_PERIODS` periods of the first mode; longer slews (quasi-static: every
+#: family's peaks approach the rigid body's) and searches within limits use the paper's
+#: polynomial, which costs far less there (measured: a 300 s slew of the lab arm runs
+#: 1 min against 5.5 min). ``steer``'s default is ``auto``.
 DEFAULT_TRAJECTORY = "optimal"
-#: Default of ``--robust`` [percent].
+OPTIMAL_MAX_PERIODS = 50.0
+#: Default of ``slew --robust`` [percent] where the optimal family is the default (0, no
+#: band, otherwise and for ``steer``).
 DEFAULT_ROBUST = 10.0
+
+
+def _resolve_defaults(args: argparse.Namespace, model: HubBeam, duration: float | None) -> None:
+    """Fill ``--trajectory`` and ``--robust`` when not given (see :data:`DEFAULT_TRAJECTORY`)."""
+    short = False
+    if args.command == "slew" and duration is not None and model.omega.size:
+        short = duration * float(model.omega[0]) / (2 * math.pi) <= OPTIMAL_MAX_PERIODS
+    if args.trajectory is None:
+        args.trajectory = (
+            DEFAULT_TRAJECTORY if short else ("paper" if args.command == "slew" else "auto")
+        )
+    if args.robust is None:
+        args.robust = DEFAULT_ROBUST if short else 0.0
+
+
 #: ``--objective`` choices (hubbeam.optimal.OBJECTIVES) and the default.
 OBJECTIVES = ("peak", "energy", "torque", "root_moment", "residual")
 DEFAULT_OBJECTIVE = "torque"
@@ -512,14 +533,16 @@ def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
     p.add_argument(
         "--trajectory",
         choices=sorted(TRAJECTORIES),
-        default=DEFAULT_TRAJECTORY,
-        help="flat-output family: 'optimal' (default; hubbeam.Optimal: the member of "
-        "Theorem 2's family that is best for --objective within --robust/--max-residual/"
-        "--smooth), 'paper' (the minimal polynomial of Theorem 2), 'smooth' "
+        default=None,
+        help="flat-output family: 'optimal' (hubbeam.Optimal: the member of Theorem 2's "
+        "family that is best for --objective within --robust/--max-residual/--smooth; the "
+        f"default of a slew of at most {OPTIMAL_MAX_PERIODS:g} first-mode periods), 'paper' "
+        "(the minimal polynomial of Theorem 2; the default of longer slews and of slews "
+        "within limits), 'smooth' "
         "(free-motion blend with SmoothTransition(3): lower peaks for many modes), 'robust' "
         "(rest-to-rest only: RobustPolynomial(2), insensitive to frequency errors) or 'auto' "
         "(the library's default: paper for rest-to-rest, the blend with SmoothTransition(2) "
-        "otherwise)",
+        "otherwise; the default of steer)",
     )
     p.add_argument(
         "--objective",
@@ -532,11 +555,12 @@ def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
     p.add_argument(
         "--robust",
         type=_percent,
-        default=DEFAULT_ROBUST,
+        default=None,
         metavar="PCT",
         help="frequency error band [percent]: the summary reports the worst residual "
         "vibration over +-PCT (simulated); with --trajectory optimal and --max-residual the "
-        f"plan keeps it below that bound over the band (default {DEFAULT_ROBUST:g}; 0: none)",
+        f"plan keeps it below that bound over the band (default {DEFAULT_ROBUST:g} where "
+        "the optimal family is the default, otherwise 0: none)",
     )
     p.add_argument(
         "--max-residual",
@@ -614,6 +638,7 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
     if limits and args.time is not None:
         raise UsageError("give either --time or limits (--max-torque/--max-moment/--max-tip)")
     angle = math.radians(args.angle)
+    _resolve_defaults(args, model, None if limits else (args.time or 2.0))
     if limits:
         from .limits import fastest_slew, rigid_lower_bound
 
@@ -665,6 +690,7 @@ def _steer(args: argparse.Namespace, progress: Progress) -> int:
     t1 = args.t1 if args.t1 is not None else t0 + (2.0 if args.time is None else args.time)
     if not t1 > t0:
         raise UsageError(f"--t1 ({t1:g}) must be later than --t0 ({t0:g})")
+    _resolve_defaults(args, model, t1 - t0)
     label = f"planning and verifying ({args.modes} modes)"
     maneuver = progress.run(
         0.05, label, functools.partial(steer, **_plan_options(args)), model, x0, x1, t0, t1
