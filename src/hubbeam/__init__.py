@@ -66,6 +66,9 @@ _EXPORTS: dict[str, str] = {
     "nonlinear_miss": "nonlinear",
     "simulate_nonlinear": "nonlinear",
     "fastest_slew": "limits",
+    # uncertainty and design studies (module and function)
+    "sweep": "sweep",
+    "load_study": "study",
     # baselines
     "MinimumEnergyControl": "gramian",
     "minimum_energy": "gramian",
@@ -89,6 +92,7 @@ _MODULE_ALIASES: dict[str, str] = {
     "steering": "steer",
     "spillover_module": "spillover",
     "sensitivity_module": "sensitivity",
+    "sweep_module": "sweep",
 }
 
 

@@ -6,6 +6,7 @@ Commands
 ``hubbeam steer``  steer between two states given as JSON files
 ``hubbeam modes``  the modal table of a beam
 ``hubbeam compare`` hubbeam's plan against other methods (:mod:`hubbeam.compare`)
+``hubbeam sweep``  a plan against thousands of perturbed arms, on Dask (:mod:`hubbeam.sweep`)
 
 Exit codes: 0 success, 1 the requested accuracy was not reached, 2 bad usage or input,
 130 interrupted (SIGINT, Ctrl-C), 143 terminated (SIGTERM). An interrupted or terminated
@@ -356,6 +357,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.set_defaults(func=_modes)
 
     _add_compare(sub, argv)
+    _add_sweep(sub)
     return parser
 
 
@@ -460,6 +462,76 @@ def run_compare(args: argparse.Namespace, progress: Any = None) -> int:
             written += result.plot(out)
         for pth in written:
             print(f"wrote {pth}")
+    return 0
+
+
+def _add_sweep(sub: Any) -> None:
+    """Register ``sweep`` (the sweep module, dask and pandas load only when it runs)."""
+    p = sub.add_parser(
+        "sweep",
+        help="run a plan against thousands of perturbed arms (uncertainty and design studies)",
+        description="Run the study in STUDY.toml (docs/sweep.md): plan each case on the nominal "
+        "arm, apply it to every perturbed arm on a truth model, and write samples.parquet, "
+        "summary.json and figures to --out. A rerun into the same --out resumes.",
+    )
+    p.add_argument("study", metavar="STUDY.toml", help="the study file")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="a running Dask scheduler (tcp://host:8786); default: a LocalCluster on this machine",
+    )
+    p.add_argument(
+        "--workers",
+        type=_count,
+        default=None,
+        metavar="N",
+        help="worker processes of the LocalCluster (default: one per core); 1 runs serially",
+    )
+    p.add_argument(
+        "-o",
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="output directory (default: <study>-sweep)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="start over in --out, replacing an earlier sweep there",
+    )
+    p.add_argument("--no-plot", action="store_true", help="skip the figures")
+    p.set_defaults(func=_sweep)
+
+
+def _sweep(args: argparse.Namespace, progress: Progress) -> int:
+    from .study import load_study
+    from .sweep import sweep
+
+    if args.out is not None and not args.out.strip():
+        raise UsageError("--out must name a directory, got an empty string")
+    if args.scheduler is not None and args.workers is not None:
+        raise UsageError(
+            "--workers is for the local cluster; with --scheduler the cluster's "
+            "own workers are used"
+        )
+    study = load_study(args.study)  # every error in the file, before any work
+    result = sweep(
+        study,
+        args.out,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        force=args.force,
+        plot=not args.no_plot,
+        progress=progress.enabled,
+    )
+    from .sweepplot import summary_table
+
+    print(summary_table(result.summary))
+    print(
+        f"{result.batches_run} batches run, {result.batches_resumed} resumed, "
+        f"{result.seconds:.1f} s; results in {result.directory}"
+    )
     return 0
 
 
