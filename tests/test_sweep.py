@@ -115,6 +115,19 @@ def test_local_cluster_and_shuffled_batches_give_identical_rows(serial, tmp_path
     assert (out / "samples.parquet").read_bytes() == (reference / "samples.parquet").read_bytes()
 
 
+def test_identical_rows_where_blas_would_use_threads(tmp_path):
+    """A truth model large enough for a multi-threaded BLAS to split its products: every
+    batch runs BLAS on one thread (threadpoolctl), in this process as in Dask's workers."""
+    pytest.importorskip("threadpoolctl", reason="the sweep extra's threadpoolctl pins BLAS")
+    text = STUDY.format(samples=4).replace("truth_modes = 6", "truth_modes = 30")
+    text = text.replace("n_modes = 2", "n_modes = 10").replace('[plans.zvd]\nfamily = "zvd"\n', "")
+    path = _study(tmp_path, text=text)
+    hubbeam.sweep(path, tmp_path / "serial", workers=1, plot=False)
+    hubbeam.sweep(path, tmp_path / "cluster", workers=2, plot=False, batch_size=1)
+    serial = (tmp_path / "serial" / "samples.parquet").read_bytes()
+    assert serial == (tmp_path / "cluster" / "samples.parquet").read_bytes()
+
+
 def test_thread_pool_and_odd_batches_give_identical_rows(serial, tmp_path):
     path, reference = serial
     out = tmp_path / "threads"

@@ -224,7 +224,8 @@ def plan_case(study: Study, index: int) -> CasePlan:
         plan=plan,
         record={},
     )
-    nominal = evaluate_sample(study, case, None)
+    with blas_single_thread():
+        nominal = evaluate_sample(study, case, None)
     record = {
         "case": index,
         "plan": spec.name,
@@ -363,15 +364,35 @@ def _case_from(blob: bytes, key: tuple[str, int]) -> CasePlan:
     return case
 
 
+def blas_single_thread():
+    """A context in which BLAS runs on one thread (threadpoolctl), if threadpoolctl is there.
+
+    A multi-threaded BLAS may split a matrix product's sums differently from a
+    single-threaded one, which changes the last bits. Dask's workers run BLAS on one thread
+    (``OPENBLAS_NUM_THREADS=1``); every batch runs so too, wherever it runs, so that the
+    rows do not depend on it. Without threadpoolctl (the ``sweep`` extra installs it) a
+    serial run in a process whose BLAS is multi-threaded may differ from a worker's in the
+    last bits for truth models large enough for BLAS to use threads.
+    """
+    import contextlib
+
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def run_batch(study: Study, blob: bytes, case_index: int, indices: list[int]) -> dict[str, list]:
     """The rows of samples ``indices`` of one case, as columns (a task of :func:`sweep`)."""
     case = _case_from(blob, (study.fingerprint(), case_index))
     cols = columns(study)
     out: dict[str, list] = {c: [] for c in cols}
-    for i in indices:
-        row = evaluate_sample(study, case, int(i))
-        for c in cols:
-            out[c].append(row[c])
+    with blas_single_thread():
+        for i in indices:
+            row = evaluate_sample(study, case, int(i))
+            for c in cols:
+                out[c].append(row[c])
     return out
 
 
