@@ -95,7 +95,6 @@ BEAM_FIELDS: dict[str, str] = {
     "tip_mass": "tip_mass",
     "tip_inertia": "tip_inertia",
     "damping": "damping",
-    "hub_friction": "hub_friction",
 }
 #: Every parameter a study may disperse, in the order that numbers their seed streams.
 PARAMETERS: tuple[str, ...] = (*BEAM_FIELDS, "frequency_scale")
@@ -568,12 +567,16 @@ def _dispersions(p: Path, table: dict, beam) -> tuple[Dispersion, ...]:
         vals = {k: _float(p, f"{key}.{k}", v) for k, v in spec.items() if k != "distribution"}
 
         def nominal_value(what: str, param=param, nominal=nominal, key=key) -> float:
-            if nominal is None:
+            if (
+                nominal is None
+                or isinstance(nominal, bool)
+                or not isinstance(nominal, int | float)
+            ):
                 raise _err(
                     p,
                     f"{key}.{what}",
-                    f"the nominal {param} is unknown (set it in [beam]): give absolute "
-                    "values instead of percent",
+                    f"the nominal {param} is {nominal!r}, not one known number (set it in "
+                    "[beam]): give absolute values instead",
                 )
             return float(nominal)
 

@@ -274,7 +274,14 @@ def evaluate_sample(study: Study, case: CasePlan, index: int | None) -> dict[str
     truth = HubBeam(beam, study.truth_modes_for(case.n_modes))
     jr = truth.rigid_inertia
     if scale != 1.0:
-        dyn = HubBeam.from_modal(truth.omega * scale, truth.b, hub_inertia=jr, rho=truth.rho)
+        extra = {}  # a damped model keeps its damping ratios and hub friction
+        if getattr(truth, "zeta", None) is not None:
+            extra["damping"] = truth.zeta
+        if getattr(truth, "hub_friction", None) is not None:
+            extra["hub_friction"] = truth.hub_friction
+        dyn = HubBeam.from_modal(
+            truth.omega * scale, truth.b, hub_inertia=jr, rho=truth.rho, **extra
+        )
     else:
         dyn = truth
     times = np.linspace(case.t0, case.t1, study.peak_samples)
@@ -506,7 +513,13 @@ class _Runner:
             return _Serial()
         import logging
 
-        from distributed import Client, LocalCluster
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise ImportError(
+                "running on a cluster needs dask's distributed: pip install 'hubbeam[sweep]' "
+                "(or run serially with workers=1, --workers 1)"
+            ) from None
 
         if self.scheduler is not None:
             client = Client(self.scheduler)

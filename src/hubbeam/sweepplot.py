@@ -45,12 +45,15 @@ def sweep_figures(frame, parameters: Sequence[str], directory: str | Path) -> li
         ``cdf_residual_tip.png``, ``cdf_peak_torque.png`` and one
         ``residual_tip_vs_<parameter>.png`` per dispersed parameter.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     from .io import atomic_path
+
+    def subplots():
+        fig = Figure(figsize=(6.4, 4.2))
+        FigureCanvasAgg(fig)  # its own Agg canvas: no pyplot, no global backend
+        return fig, fig.subplots()
 
     out = Path(directory)
     labels = case_labels(frame)
@@ -60,12 +63,11 @@ def sweep_figures(frame, parameters: Sequence[str], directory: str | Path) -> li
         path = out / name
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        plt.close(fig)
         written.append(path)
 
     positive = frame["residual_tip"].to_numpy(dtype=float)
     log = bool(np.all(positive[np.isfinite(positive)] > 0))
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = subplots()
     _cdf(ax, frame, "residual_tip", labels)
     if log:
         ax.set_xscale("log")
@@ -74,14 +76,14 @@ def sweep_figures(frame, parameters: Sequence[str], directory: str | Path) -> li
     save(fig, "cdf_residual_tip.png")
 
     if np.any(np.isfinite(frame["peak_torque"].to_numpy(dtype=float))):
-        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        fig, ax = subplots()
         _cdf(ax, frame, "peak_torque", labels)
         ax.set_xlabel("peak hub torque [N m]")
         ax.set_title("Peak torque over the perturbed arms")
         save(fig, "cdf_peak_torque.png")
 
     for param in parameters:
-        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        fig, ax = subplots()
         for c, group in frame.groupby("case", sort=True):
             ax.scatter(group[param], group["residual_tip"], s=4, alpha=0.5, label=labels[int(c)])
         if log:
