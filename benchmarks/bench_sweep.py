@@ -9,6 +9,8 @@ overhead per batch measured directly (a batch of no samples sent through the clu
 the same arguments) and implied (``(workers * cluster time - serial time) / batches``), and a
 check that both runs wrote the same ``samples.parquet``, byte for byte.
 
+Then the cost of one sample against the truth model's size ``M`` (best of five).
+
 Usage: ``python benchmarks/bench_sweep.py [--samples 2000] [--workers 2]``
 """
 
@@ -75,7 +77,7 @@ def main() -> None:
         n_workers=args.workers,
         threads_per_worker=1,
         processes=True,
-        dashboard_address=None,
+        dashboard_address=":0",  # any free port: never a clash on a shared machine
         silence_logs=logging.ERROR,
     )
     client = Client(cluster)
@@ -119,6 +121,33 @@ def main() -> None:
         f"({100 * implied / (args.batch * per_sample):.1f} % of a batch)"
     )
     print(f"identical samples.parquet     {same}")
+    print()
+    print("cost of one sample against the truth model's size (best of 5, one core):")
+    print("   M   per sample")
+    for m, seconds in sample_costs(tmp):
+        print(f"{m:4d}   {1e3 * seconds:8.1f} ms")
+
+
+def sample_costs(tmp: Path, sizes=(10, 20, 40, 60), repeats: int = 5):
+    """``(M, seconds)``: one sample of the benchmark's plan on truth models of ``M`` modes."""
+    from hubbeam.study import load_study
+    from hubbeam.sweep import blas_single_thread, evaluate_sample, plan_case
+
+    out = []
+    for m in sizes:
+        path = tmp / f"cost_{m}.toml"
+        text = STUDY.format(samples=1, batch=1).replace("truth_modes = 20", f"truth_modes = {m}")
+        path.write_text(textwrap.dedent(text))
+        study = load_study(path)
+        case = plan_case(study, 0)
+        best = float("inf")
+        with blas_single_thread():
+            for _ in range(repeats):
+                t = time.perf_counter()
+                evaluate_sample(study, case, 0)
+                best = min(best, time.perf_counter() - t)
+        out.append((m, best))
+    return out
 
 
 if __name__ == "__main__":

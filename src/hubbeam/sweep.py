@@ -528,7 +528,7 @@ class _Runner:
                 n_workers=self.workers,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                dashboard_address=":0",  # any free port: never a clash on a shared machine
                 silence_logs=logging.ERROR,
             )
             self._close.append(cluster)
@@ -872,9 +872,18 @@ def _run_all(study, out, runner, blobs, todo, bar) -> None:
     import pyarrow as pa
 
     schema = _schema(study)
-    window = 2 * runner.workers
+    # a serial runner computes at submission: one batch at a time, written at once
+    window = 1 if isinstance(runner, _Serial) else 2 * runner.workers
     queue = list(todo)
     running: dict[Any, tuple[int, int, list]] = {}
+
+    def write(f) -> None:
+        c, k, idx = running.pop(f)
+        table = pa.Table.from_pydict(f.result(), schema=schema)
+        _write_parquet(_batch_path(out, c, k), table)
+        if bar is not None:
+            bar.update(len(idx))
+
     try:
         while queue or running:
             while queue and len(running) < window:
@@ -882,15 +891,23 @@ def _run_all(study, out, runner, blobs, todo, bar) -> None:
                 running[runner.submit(run_batch, study, blobs[c], c, idx)] = (c, k, idx)
             done, _ = runner.wait(set(running))
             for f in done:
-                c, k, idx = running.pop(f)
-                cols = f.result()
-                table = pa.Table.from_pydict(cols, schema=schema)
-                _write_parquet(_batch_path(out, c, k), table)
-                if bar is not None:
-                    bar.update(len(idx))
+                write(f)
     except BaseException:
+        # keep what the workers finished before the interruption, then stop the rest
+        for f in [f for f in running if _finished(f)]:
+            try:
+                write(f)
+            except Exception:  # pragma: no cover - a failed batch is simply run again
+                running.pop(f, None)
         runner.cancel(set(running))
         raise
+
+
+def _finished(f) -> bool:
+    try:
+        return bool(f.done()) and not f.cancelled() and f.exception(timeout=0) is None
+    except Exception:  # pragma: no cover - a future that cannot tell
+        return False
 
 
 # -- results ------------------------------------------------------------------------------------
