@@ -74,6 +74,20 @@ def test_sweep_is_a_function_that_carries_read():
     assert sweep is hubbeam.sweep and read is hubbeam.sweep.read
 
 
+def test_import_and_help_load_no_sweep_library():
+    probe = (
+        "import contextlib, io, sys\nimport hubbeam\nfrom hubbeam import cli\n"
+        "with contextlib.suppress(SystemExit), contextlib.redirect_stdout(io.StringIO()):\n"
+        "    cli.main(['sweep', '--help'])\n"
+        "print(' '.join(m for m in ('dask', 'distributed', 'pandas', 'pyarrow', 'tqdm') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert out.stdout.split() == []
+
+
 def test_function_and_read_work_end_to_end(tmp_path):
     path = _study(tmp_path, samples=3)
     result = hubbeam.sweep(path, tmp_path / "o", workers=1)
@@ -322,3 +336,31 @@ def test_cli_runs_a_study(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "residual_tip per case" in printed and "paper" in printed and "zvd" in printed
     assert len(hubbeam.sweep.read(out)) == 4
+
+
+def test_sigint_stops_a_cluster_run_at_once(tmp_path):
+    path = _study(tmp_path, samples=40)
+    text = path.read_text().replace("truth_modes = 6", "truth_modes = 14\nbatch_size = 2")
+    path.write_text(text)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hubbeam", "sweep", str(path), "--workers", "2", "--out", "o"],
+        cwd=tmp_path,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    batches = tmp_path / "o" / "batches"
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and proc.poll() is None:
+        if batches.is_dir() and len(list(batches.glob("*.parquet"))) >= 2:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)  # the wait polls: no hang in the scheduler call
+    if proc.returncode == 0:  # pragma: no cover - a very fast machine finished first
+        pytest.skip("the sweep finished before the signal")
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    kept = len(list(batches.glob("*.parquet")))
+    assert kept >= 2 and not list(batches.glob(".*"))

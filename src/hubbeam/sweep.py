@@ -452,10 +452,12 @@ class _Pool:
         return self.executor.submit(fn, *args)
 
     def wait(self, futures):
-        done, pending = concurrent.futures.wait(
-            futures, return_when=concurrent.futures.FIRST_COMPLETED
-        )
-        return set(done), set(pending)
+        while True:  # short waits: a Ctrl-C reaches the main thread between them
+            done, pending = concurrent.futures.wait(
+                futures, timeout=0.25, return_when=concurrent.futures.FIRST_COMPLETED
+            )
+            if done:
+                return set(done), set(pending)
 
     def cancel(self, futures) -> None:
         for f in futures:
@@ -480,8 +482,13 @@ class _Dask:
     def wait(self, futures):
         from distributed import wait
 
-        done, pending = wait(list(futures), return_when="FIRST_COMPLETED")
-        return set(done), set(pending)
+        futures = list(futures)
+        while True:  # short waits: a Ctrl-C reaches the main thread between them
+            try:
+                done, pending = wait(futures, timeout=0.25, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                continue
+            return set(done), set(pending)
 
     def cancel(self, futures) -> None:
         if futures:
