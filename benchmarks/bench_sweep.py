@@ -17,7 +17,6 @@ Usage: ``python benchmarks/bench_sweep.py [--samples 2000] [--workers 2]``
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 import tempfile
 import textwrap
@@ -57,10 +56,11 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=50, help="samples per batch (50)")
     args = parser.parse_args()
 
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     import hubbeam
     from hubbeam.study import load_study
+    from hubbeam.sweep import _local_cluster
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_sweep-"))
     path = tmp / "study.toml"
@@ -73,13 +73,7 @@ def main() -> None:
     t_serial = time.perf_counter() - t
 
     t = time.perf_counter()
-    cluster = LocalCluster(
-        n_workers=args.workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=":0",  # any free port: never a clash on a shared machine
-        silence_logs=logging.ERROR,
-    )
+    cluster = _local_cluster(args.workers)  # the cluster hubbeam.sweep starts itself
     client = Client(cluster)
     client.wait_for_workers(args.workers)
     t_start = time.perf_counter() - t

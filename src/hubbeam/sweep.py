@@ -518,10 +518,8 @@ class _Runner:
             )
         if self.scheduler is None and self.workers == 1:
             return _Serial()
-        import logging
-
         try:
-            from distributed import Client, LocalCluster
+            from distributed import Client
         except ImportError:
             raise ImportError(
                 "running on a cluster needs dask's distributed: pip install 'hubbeam[sweep]' "
@@ -531,13 +529,7 @@ class _Runner:
         if self.scheduler is not None:
             client = Client(self.scheduler)
         else:
-            cluster = LocalCluster(
-                n_workers=self.workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":0",  # any free port: never a clash on a shared machine
-                silence_logs=logging.ERROR,
-            )
+            cluster = _local_cluster(self.workers)
             self._close.append(cluster)
             client = Client(cluster)
         self._close.insert(0, client)
@@ -559,6 +551,32 @@ class _Runner:
         finally:
             for log, level in zip(quiet, levels, strict=True):
                 log.setLevel(level)
+
+
+def _local_cluster(workers: int):
+    """A ``LocalCluster`` of single-threaded worker processes.
+
+    Dask's nanny starts workers with ``MALLOC_TRIM_THRESHOLD_=65536``, which makes glibc
+    return freed memory to the system at once; the simulator allocates and frees large
+    temporary arrays for every sample, and with it a sample took 1.35x as long (measured:
+    10 samples of the benchmark study, 1.01-1.04 s against 0.71-0.79 s). The sweep's own
+    cluster starts its workers without it (dask's other settings, one BLAS thread, kept).
+    """
+    import logging
+
+    import dask
+    from distributed import LocalCluster
+
+    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
+    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",  # any free port: never a clash on a shared machine
+            silence_logs=logging.ERROR,
+        )
 
 
 def default_workers() -> int:
