@@ -70,6 +70,9 @@ _EXPORTS: dict[str, str] = {
     "spinning_frequencies": "nonlinear",
     "nonlinear_steer": "nonlinear_steer",
     "fastest_slew": "limits",
+    # uncertainty and design studies (module and function)
+    "sweep": "sweep",
+    "load_study": "study",
     # baselines
     "MinimumEnergyControl": "gramian",
     "minimum_energy": "gramian",
@@ -105,6 +108,7 @@ _MODULE_ALIASES: dict[str, str] = {
     "spillover_module": "spillover",
     "sensitivity_module": "sensitivity",
     "track_module": "track",
+    "sweep_module": "sweep",
 }
 
 
