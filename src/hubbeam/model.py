@@ -5,6 +5,10 @@ State order (the paper's): ``x = (xi_0, eta_0, xi_1, eta_1, ..., xi_N, eta_N)`` 
 hub angular acceleration ``v = theta''``:
 
     xi_0' = eta_0,  eta_0' = v,  xi_j' = omega_j eta_j,  eta_j' = -omega_j xi_j + b_j v.
+
+With modal damping ratios ``zeta_j`` (docs/theory.md section 12.4) the last equation is
+``eta_j' = -omega_j xi_j - 2 zeta_j omega_j eta_j + b_j v``; hub friction enters only the
+torque (section 12.5). A tip body changes only the modal data (section 12.1-12.3).
 """
 
 from __future__ import annotations
@@ -121,6 +125,8 @@ class HubBeam:
     modes: Modes | None = field(default=None, repr=False)
     hub_inertia: float | None = None
     rho: float = 1.0
+    zeta: np.ndarray | None = field(default=None, repr=False)
+    hub_friction: tuple[float, float] = (0.0, 0.0)
 
     def __init__(self, beam: Beam, n_modes: int) -> None:
         if not isinstance(beam, Beam):
@@ -131,11 +137,24 @@ class HubBeam:
         n = val.count("n_modes", n_modes)
         modes = beam.modes(n)
         self._set(beam, n, modes.frequencies, modes.coupling, modes, beam.hub_inertia, beam.rho)
+        self._set_losses(modes.damping, beam.hub_friction)
+
+    def _set_losses(self, zeta: np.ndarray, friction: tuple[float, float]) -> None:
+        z = np.array(zeta, dtype=float, copy=True)
+        z.setflags(write=False)
+        object.__setattr__(self, "zeta", z)
+        object.__setattr__(self, "hub_friction", (float(friction[0]), float(friction[1])))
+
+    @property
+    def is_damped(self) -> bool:
+        """Whether any mode has a nonzero damping ratio."""
+        return bool(np.any(self.zeta != 0.0))
 
     def _set(self, beam, n, omega, b, modes, hub_inertia, rho) -> None:
         omega, b = check_modal_data(omega, b)
         omega.setflags(write=False)
         b.setflags(write=False)
+        object.__setattr__(self, "zeta", np.zeros(n))
         for name, value in (
             ("beam", beam),
             ("n_modes", n),
@@ -154,6 +173,8 @@ class HubBeam:
         b: object,
         hub_inertia: float | None = None,
         rho: float = 1.0,
+        damping: object = 0.0,
+        hub_friction: object = (0.0, 0.0),
     ) -> HubBeam:
         """A model from modal data (FEM, experiment or any other source).
 
@@ -169,16 +190,36 @@ class HubBeam:
         rho : float, optional
             Mass per unit length of the beam the modes are normalized against
             (``int u_j^2 dx = 1``); 1 if the modes are mass-normalized.
+        damping : float or sequence, optional
+            Modal damping ratios ``0 <= zeta_j < 1``: one for all modes or one per mode.
+        hub_friction : (float, float), optional
+            ``(viscous [N m s/rad], coulomb [N m])`` at the hub, both >= 0; torque only.
 
         Raises
         ------
         UncontrollableError
             For repeated or non-positive frequencies, zero couplings, non-finite values.
+        ValueError
+            For a damping ratio outside ``[0, 1)`` or bad friction, naming the parameter.
         """
+        from .beam import damping_ratios
+        from .beam import hub_friction as check_friction
+
         self = object.__new__(cls)
         w, c = check_modal_data(omega, b)
         j0 = None if hub_inertia is None else val.positive_float("hub_inertia", hub_inertia)
+        zeta = damping_ratios("damping", damping)
+        if isinstance(zeta, tuple):
+            if len(zeta) != w.shape[0]:
+                raise ValueError(
+                    f"damping must have one ratio per mode ({w.shape[0]}), got {len(zeta)}"
+                )
+            z = np.array(zeta)
+        else:
+            z = np.full(w.shape[0], zeta)
+        friction = check_friction("hub_friction", hub_friction)
         self._set(None, int(w.shape[0]), w, c, None, j0, val.positive_float("rho", rho))
+        self._set_losses(z, friction)
         return self
 
     # -- the linear system ----------------------------------------------------------------
@@ -197,6 +238,7 @@ class HubBeam:
         idx = 2 + 2 * np.arange(self.n_modes)
         a[idx, idx + 1] = self.omega
         a[idx + 1, idx] = -self.omega
+        a[idx + 1, idx + 1] = -2.0 * self.zeta * self.omega
         return a
 
     @property
@@ -352,17 +394,103 @@ class HubBeam:
         qd = np.zeros(self.n_modes) if wd is None else u @ (weights * CubicSpline(s, wd)(nodes))
         return q, qd
 
-    def tip_deflection(self, x: object) -> np.ndarray:
-        """``w(l) = sum_j q_j u_j(l)`` [m]."""
+    def tip_deflection(self, x: object, v: object = None) -> np.ndarray:
+        """Tip deflection ``w(l)`` [m]: ``sum_j q_j u_j(l)``, corrected when ``v`` is given.
+
+        With the hub acceleration ``v`` (same shape as the states' time axis) the
+        quasi-static share of the modes above ``N`` is added (the mode-acceleration method,
+        docs/theory.md section 12.6): ``+ v (S_w - sum_{j<=N} b_j u_j(l)/omega_j^2)`` with the
+        static tip deflection ``S_w`` of :attr:`Beam.tip_deflection_static`. What remains is
+        the dynamic part of the unmodelled modes, about
+        ``sum_{j>N} b_j u_j(l) (v'' + 2 zeta_j omega_j v') / omega_j^4``
+        (see :meth:`truncation_bound`).
+        """
         modes = self._need_beam("tip_deflection")
         _, _, q, _ = self.physical(x)
-        return modes.tip @ q
+        out = modes.tip @ q
+        if v is not None:
+            out = out + self.static_correction("tip_deflection") * self._input(v, out)
+        return out
 
-    def root_moment(self, x: object) -> np.ndarray:
-        """Root bending moment ``EI w_xx(0) = EI sum_j q_j u_j''(0)`` [N m]."""
+    def root_moment(self, x: object, v: object = None) -> np.ndarray:
+        """Root bending moment ``EI w_xx(0)`` [N m], corrected when ``v`` is given.
+
+        Without ``v``: the modal sum ``EI sum_j q_j u_j''(0)``, which misses the quasi-static
+        share of the modes above ``N`` (3.4% low at ``N = 1`` on the default slew). With the
+        hub acceleration ``v``: ``+ EI v (S_M - sum_{j<=N} b_j u_j''(0)/omega_j^2)``, the
+        mode-acceleration correction (docs/theory.md section 12.6), with the static root
+        curvature ``S_M`` of :attr:`Beam.root_moment_static`. The remaining truncation error
+        is the dynamic part of the unmodelled modes,
+        ``EI sum_{j>N} b_j u_j''(0) (v'' + 2 zeta_j omega_j v') / omega_j^4`` to leading order
+        (:meth:`truncation_bound`). Plans pass ``v`` (``Maneuver.root_moment``).
+        """
         modes = self._need_beam("root_moment")
         _, _, q, _ = self.physical(x)
-        return self.beam.EI * (modes.root_curvature @ q)
+        out = self.beam.EI * (modes.root_curvature @ q)
+        if v is not None:
+            out = out + self.beam.EI * self.static_correction("root_moment") * self._input(v, out)
+        return out
+
+    def root_stress(self, x: object, v: object = None, *, section_modulus: float) -> np.ndarray:
+        """Bending stress at the root surface, ``M(0) / Z`` [Pa] (``Z = I / c`` [m^3]; a
+        rectangle of width ``w`` and thickness ``t`` has ``Z = w t^2 / 6``); corrected like
+        :meth:`root_moment` when ``v`` is given."""
+        z = val.positive_float("section_modulus", section_modulus)
+        return self.root_moment(x, v) / z
+
+    @staticmethod
+    def _input(v: object, like: np.ndarray) -> np.ndarray:
+        vv = np.asarray(v, dtype=float)
+        if vv.shape != np.shape(like):
+            raise ValueError(
+                f"v must have the shape of the states' time axis {np.shape(like)}, got {vv.shape}"
+            )
+        return vv
+
+    def static_correction(self, quantity: str) -> float:
+        """The mode-acceleration coefficient of ``quantity`` per unit hub acceleration.
+
+        ``"root_moment"``: ``S_M - sum_{j<=N} b_j u_j''(0)/omega_j^2`` [1/m per rad/s^2]
+        (multiply by ``EI v``); ``"tip_deflection"``: ``S_w - sum_{j<=N} b_j u_j(l)/omega_j^2``
+        [m per rad/s^2] (multiply by ``v``). It tends to 0 as ``N`` grows.
+        """
+        modes = self._need_beam(quantity)
+        w2 = self.omega**2
+        if quantity == "root_moment":
+            return float(self.beam.root_moment_static - np.sum(self.b * modes.root_curvature / w2))
+        if quantity == "tip_deflection":
+            return float(self.beam.tip_deflection_static - np.sum(self.b * modes.tip / w2))
+        raise ValueError(f"quantity must be 'root_moment' or 'tip_deflection', got {quantity!r}")
+
+    def truncation_bound(self, quantity: str, v1: float, v2: float, modes: int = 2000) -> float:
+        """Leading-order bound of what the corrected ``quantity`` still misses [N m or m].
+
+        ``sum_{N<j<=modes} |b_j g_j| (|v2| + 2 zeta_j omega_j |v1|) / omega_j^4`` with
+        ``g_j = EI u_j''(0)`` (``"root_moment"``) or ``u_j(l)`` (``"tip_deflection"``), for
+        bounds ``v1 >= |v'|`` and ``v2 >= |v''|`` of the plan's jerk and its derivative; the
+        unmodelled modes take the damping ratio of the last modelled one.
+        """
+        self._need_beam(quantity)
+        n = self.n_modes
+        total = max(val.count("modes", modes), n + 1)
+        if quantity not in ("root_moment", "tip_deflection"):
+            raise ValueError(
+                f"quantity must be 'root_moment' or 'tip_deflection', got {quantity!r}"
+            )
+        big = Beam(
+            length=self.beam.length,
+            EI=self.beam.EI,
+            rho=self.beam.rho,
+            offset=self.beam.offset,
+            tip_mass=self.beam.tip_mass,
+            tip_inertia=self.beam.tip_inertia,
+        ).modes(total)
+        sl = slice(n, total)
+        g = self.beam.EI * big.root_curvature[sl] if quantity == "root_moment" else big.tip[sl]
+        w = big.frequencies[sl]
+        z = float(self.zeta[-1])
+        a1, a2 = abs(val.real_float("v1", v1)), abs(val.real_float("v2", v2))
+        return float(np.sum(np.abs(big.coupling[sl] * g) * (a2 + 2 * z * w * a1) / w**4))
 
     def elastic_energy(self, x: object) -> np.ndarray:
         """Vibration energy ``sum_j (rho/2)(omega_j^2 q_j^2 + q_j'^2)`` [J]."""
@@ -385,8 +513,12 @@ class HubBeam:
     def torque(self, v: object, x: object) -> np.ndarray:
         """Hub torque realizing the input ``v`` in state ``x`` [N m].
 
-        ``tau = (J - rho sum b_j^2) v + rho sum_j b_j omega_j xi_j``, from the hub equation
-        ``J theta'' + rho int (x + d) w_tt dx = tau``.
+        ``tau = (J - rho sum b_j^2) v + rho sum_j b_j omega_j (xi_j + 2 zeta_j eta_j)
+        + c_v theta' + f_c sign(theta')``, from the hub equation
+        ``J theta'' + rho int (x + d) w_tt dx + M_t (l + d) w_tt(l) + J_t w_xtt(l) = tau -
+        friction`` (docs/theory.md sections 3.3, 12.3-12.5; ``J`` includes the tip body,
+        the damping term comes from ``w_tt`` of the damped modes, ``(c_v, f_c)`` is
+        ``hub_friction``).
 
         Raises
         ------
@@ -402,6 +534,11 @@ class HubBeam:
         xs = self._states(x)
         vv = np.asarray(v, dtype=float)
         coupling = self.rho * (self.b * self.omega) @ xs[2::2]
+        if self.is_damped:
+            coupling = coupling + self.rho * (2.0 * self.zeta * self.b * self.omega) @ xs[3::2]
+        viscous, coulomb = self.hub_friction
+        if viscous or coulomb:
+            coupling = coupling + viscous * xs[1] + coulomb * np.sign(xs[1])
         return jr * vv + coupling
 
 
