@@ -322,7 +322,8 @@ class BrunovskyForm:
     gamma : tuple
         ``gamma_1..gamma_N`` of (3.11)/(3.13): ``det(sI - A) = s^n + sum_p gamma_p s^{2p}``;
         ``gamma_p = e_{N+1-p}(omega^2)``. The last row of the companion matrix ``A_c`` is
-        ``-gamma_p`` in column ``2p``.
+        ``-gamma_p`` in column ``2p``. For a damped model (always the generic method) these
+        are only the even coefficients; :attr:`charpoly` has them all.
     charpoly : tuple
         ``a_0..a_{n-1}`` with ``det(sI - A) = s^n + sum_k a_k s^k``.
     c0 : fmpq or arb
@@ -827,6 +828,17 @@ def brunovsky(
         c0q = _to_fmpq(c0)
         if c0q == 0:
             raise ValueError("c0 must be nonzero (c0 = 0 gives h = 0)")
+    zeta = getattr(model, "zeta", None)
+    damped = zeta is not None and bool(np.any(np.asarray(zeta, dtype=float) != 0.0))
+    if damped and formulas == "paper":
+        raise ValueError(
+            "formulas='paper' is for the undamped model; this model has modal damping "
+            "(its form is built by method='generic')"
+        )
+    if damped:
+        # The closed formulas of Theorem 1 are for the undamped model; with damping the
+        # form is built from (A, b) alone (docs/theory.md section 12.4).
+        method = "generic"
     if method == "explicit" and not (hasattr(model, "omega") and hasattr(model, "b")):
         raise TypeError(
             "method='explicit' needs modal data (a HubBeam with omega and b); use "

@@ -19,6 +19,14 @@ huge coefficient ``chat_j`` cancels analytically against the factors of ``F(D + 
 Only these normalized factors are ever applied, so nothing overflows and the control scales
 with the physical boundary data. The functions here are written once for any backend of
 :mod:`hubbeam.precision`.
+
+With modal damping (docs/theory.md section 12.4) every factor ``1 + D^2/w^2`` becomes
+``1 + 2 zeta D/w + D^2/w^2``, the free motions oscillate like ``e^{lambda_j t}`` with
+``lambda_j = -zeta_j w_j + i w_j sqrt(1 - zeta_j^2)``, and the shift rule is applied with
+``lambda_j`` in place of ``i w_j``: ``L_j = D (D + lambda_j - conj(lambda_j))``, the factors of
+``Q_j`` are ``1 + (D^2 + (2 lambda_j + 2 zeta_i w_i) D)/delta_ij`` with
+``delta_ij = lambda_j^2 + 2 zeta_i w_i lambda_j + w_i^2``, and ``-1/w_j^2`` (that is
+``1/(i w_j)^2``) becomes ``1/lambda_j^2``. Without damping the code below is unchanged.
 """
 
 from __future__ import annotations
@@ -32,7 +40,7 @@ import numpy as np
 __all__ = ["ModalSeries", "flat_coefficients"]
 
 
-def flat_coefficients(omega: np.ndarray, b: np.ndarray) -> np.ndarray:
+def flat_coefficients(omega: np.ndarray, b: np.ndarray, zeta: object = None) -> np.ndarray:
     """``chat_j = c_j / c0 = -1/(omega_j b_j) prod_{i != j} omega_i^2 / (omega_i^2 - omega_j^2)``.
 
     These are the corrected coefficients of (3.6) divided by ``c0`` (float64; they under-
@@ -40,8 +48,31 @@ def flat_coefficients(omega: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     from .numerics import flat_ratios
 
+    w, c = np.asarray(omega, dtype=float), np.asarray(b, dtype=float)
+    if zeta is not None and np.any(np.asarray(zeta) != 0.0):
+        return damped_flat_coefficients(w, c, np.asarray(zeta, dtype=float))
     with np.errstate(over="ignore", under="ignore"):
-        return np.array(flat_ratios(np.asarray(omega, dtype=float), np.asarray(b, dtype=float)))
+        return np.array(flat_ratios(w, c))
+
+
+def damped_flat_coefficients(omega: np.ndarray, b: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+    """``chat_j = w_j / (b_j lambda_j^2 prod_{i != j} p_i(lambda_j))``, complex (damped).
+
+    The mode-``j`` part of the flat output of a free motion is ``Re[chat_j z_j
+    e^{lambda_j (t - t0)}]`` with ``z_j = xi_j - i (eta_j + zeta_j xi_j)/sqrt(1 - zeta_j^2)``
+    (docs/theory.md section 12.4); without damping this is the real ``chat_j`` above.
+    """
+    lam = damped_exponents(omega, zeta)
+    out = np.empty(omega.size, dtype=complex)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        for j in range(omega.size):
+            acc = omega[j] / (b[j] * lam[j] * lam[j])
+            for i in range(omega.size):
+                if i != j:
+                    wi2 = omega[i] * omega[i]
+                    acc = acc * (wi2 / (lam[j] * lam[j] + 2 * zeta[i] * omega[i] * lam[j] + wi2))
+            out[j] = acc
+    return out
 
 
 # -- operator factors, in scaled time tau = (t - t0)/T ---------------------------------------
@@ -82,20 +113,43 @@ class Scalars:
     b: list
     T: object
     i: object
+    zeta: list | None = None  # None: undamped (the original code paths)
+    lam: list | None = None  # lambda_j = -zeta_j w_j + i w_j sqrt(1 - zeta_j^2)
 
 
-def scalars(be, omega: np.ndarray, b: np.ndarray, T: float) -> Scalars:
-    return Scalars(
-        [be.real(w) for w in omega], [be.real(c) for c in b], be.real(T), be.imag_unit()
-    )
+def _sqrt(x):
+    return x.sqrt() if hasattr(x, "sqrt") else x**0.5
+
+
+def scalars(be, omega: np.ndarray, b: np.ndarray, T: float, zeta=None) -> Scalars:
+    w = [be.real(x) for x in omega]
+    i = be.imag_unit()
+    if zeta is None or not np.any(np.asarray(zeta) != 0.0):
+        return Scalars(w, [be.real(c) for c in b], be.real(T), i)
+    z = [be.real(x) for x in zeta]
+    lam = [-(zj * wj) + i * (wj * _sqrt(1 - zj * zj)) for zj, wj in zip(z, w, strict=True)]
+    return Scalars(w, [be.real(c) for c in b], be.real(T), i, z, lam)
+
+
+def _lam(sc: Scalars, j: int):
+    """``lambda_j`` (``i w_j`` without damping)."""
+    return sc.i * sc.omega[j] if sc.lam is None else sc.lam[j]
+
+
+def _inv_lam2(sc: Scalars, j: int):
+    """``1 / lambda_j^2`` (``-1/w_j^2`` without damping)."""
+    if sc.lam is None:
+        return -1 / (sc.omega[j] * sc.omega[j])
+    return 1 / (sc.lam[j] * sc.lam[j])
 
 
 def rigid_factors(be, sc: Scalars) -> list[Callable]:
     """The factors ``1 + D^2/omega_i^2`` of ``F(D)`` as functions of a polynomial."""
     out = []
-    for w in sc.omega:
+    for k, w in enumerate(sc.omega):
         a2 = 1 / (sc.T * sc.T * w * w)
-        out.append(lambda p, a2=a2: _apply(be, p, None, a2))
+        a1 = None if sc.zeta is None else 2 * sc.zeta[k] / (sc.T * w)
+        out.append(lambda p, a1=a1, a2=a2: _apply(be, p, a1, a2))
     return out
 
 
@@ -106,11 +160,26 @@ def shifted_factors(be, sc: Scalars, j: int) -> list[Callable]:
     for i, wi in enumerate(sc.omega):
         if i == j:
             continue
-        delta = wi * wi - wj * wj
-        a1 = 2 * sc.i * wj / (sc.T * delta)
+        if sc.lam is None:
+            delta = wi * wi - wj * wj
+            a1 = 2 * sc.i * wj / (sc.T * delta)
+        else:
+            lj, two_zw = sc.lam[j], 2 * sc.zeta[i] * wi
+            delta = lj * lj + two_zw * lj + wi * wi
+            a1 = (2 * lj + two_zw) / (sc.T * delta)
         a2 = 1 / (sc.T * sc.T * delta)
         out.append(lambda p, a1=a1, a2=a2: _apply(be, p, a1, a2))
     return out
+
+
+def _delta(sc: Scalars, k: int, j: int):
+    """``delta_kj = p_k(lambda_j) w_k^2`` (``w_k^2 - w_j^2`` without damping)."""
+    wk = sc.omega[k]
+    if sc.lam is None:
+        wj = sc.omega[j]
+        return wk * wk - wj * wj
+    lj = sc.lam[j]
+    return lj * lj + 2 * sc.zeta[k] * wk * lj + wk * wk
 
 
 def _dt(be, sc, p):
@@ -118,14 +187,15 @@ def _dt(be, sc, p):
 
 
 def _shift(be, sc, j, p):
-    """``(D + i w_j) p``."""
-    return be.deriv(p) * (1 / sc.T) + (sc.i * sc.omega[j]) * p
+    """``(D + lambda_j) p`` (``lambda_j = i w_j`` without damping)."""
+    return be.deriv(p) * (1 / sc.T) + _lam(sc, j) * p
 
 
 def _L(be, sc, j, p):
-    """``L_j p = D (D + 2 i w_j) p``."""
+    """``L_j p = D (D + 2 i w_j) p`` (``2 i w_j sqrt(1 - zeta_j^2)`` with damping)."""
     d = be.deriv(p)
-    return be.deriv(d) * (1 / (sc.T * sc.T)) + (2 * sc.i * sc.omega[j] / sc.T) * d
+    two_iw = 2 * sc.i * sc.omega[j] if sc.lam is None else sc.lam[j] - sc.lam[j].conjugate()
+    return be.deriv(d) * (1 / (sc.T * sc.T)) + (two_iw / sc.T) * d
 
 
 # -- the pipelines -----------------------------------------------------------------------------
@@ -162,18 +232,24 @@ def modal_control(be, sc: Scalars, j: int, s):
         q = f(q)
     g = _shift(be, sc, j, _shift(be, sc, j, _L(be, sc, j, q)))
     wj = sc.omega[j]
-    return g * (-1 / (wj * wj * wj * sc.b[j]))
+    if sc.lam is None:
+        return g * (-1 / (wj * wj * wj * sc.b[j]))
+    return g * (_inv_lam2(sc, j) / (wj * sc.b[j]))
 
 
-def modal_controls_float64(be, omega: np.ndarray, b: np.ndarray, T: float, js, s) -> list:
+def modal_controls_float64(
+    be, omega: np.ndarray, b: np.ndarray, T: float, js, s, zeta: np.ndarray | None = None
+) -> list:
     """:func:`modal_control` for several modes at once (float64 backend, vectorized).
 
     Row ``j`` of the stack goes through the same factors as in :func:`modal_control`; the
-    factor ``i = j`` is the identity for that row.
+    factor ``i = j`` is the identity for that row. ``zeta``: modal damping ratios.
     """
     js = np.asarray(js, dtype=int)
     if js.size == 0:
         return []
+    if zeta is not None and np.any(np.asarray(zeta) != 0.0):
+        return _damped_controls_float64(be, omega, b, T, js, s, np.asarray(zeta, dtype=float))
     wj = omega[js][:, None]
     q = np.repeat(np.asarray(s)[None, :], js.size, axis=0)
     for i, wi in enumerate(omega):
@@ -194,6 +270,36 @@ def modal_controls_float64(be, omega: np.ndarray, b: np.ndarray, T: float, js, s
     return list(g)
 
 
+def damped_exponents(omega: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+    """``lambda_j = -zeta_j w_j + i w_j sqrt(1 - zeta_j^2)`` (float64)."""
+    return -zeta * omega + 1j * omega * np.sqrt(1.0 - zeta * zeta)
+
+
+def _damped_controls_float64(be, omega, b, T, js, s, zeta) -> list:
+    """The damped counterpart of :func:`modal_controls_float64` (module docstring)."""
+    lam_all = damped_exponents(omega, zeta)
+    lj = lam_all[js][:, None]
+    wj = omega[js][:, None]
+    q = np.repeat(np.asarray(s, dtype=complex)[None, :], js.size, axis=0)
+    for i, wi in enumerate(omega):
+        two_zw = 2.0 * zeta[i] * wi
+        delta = lj * lj + two_zw * lj + wi * wi
+        same = js[:, None] == i
+        delta = np.where(same, 1.0, delta)
+        a1 = np.where(same, 0.0, (2.0 * lj + two_zw) / (T * delta))
+        a2 = np.where(same, 0.0, 1.0 / (T * T * delta))
+        d1 = be.deriv(q)
+        q = q + a1 * d1 + a2 * be.deriv(d1)
+
+    def shift(p):
+        return be.deriv(p) / T + lj * p
+
+    d = be.deriv(q)
+    lq = be.deriv(d) / (T * T) + ((lj - lj.conj()) / T) * d
+    g = shift(shift(lq)) * (1.0 / (lj * lj * wj * b[js][:, None]))
+    return list(g)
+
+
 def modal_state(be, sc: Scalars, j: int, s) -> list:
     """State polynomials of mode ``j``'s part (same convention as :func:`modal_control`)."""
     wj, bj = sc.omega[j], sc.b[j]
@@ -201,16 +307,17 @@ def modal_state(be, sc: Scalars, j: int, s) -> list:
     q = s
     for f in factors:
         q = f(q)
-    theta = _L(be, sc, j, q) * (-1 / (wj * wj * wj * bj))
+    inv_l2 = _inv_lam2(sc, j)  # -1/w_j^2 without damping
+    theta = _L(be, sc, j, q) * (inv_l2 / (wj * bj))
     out = [theta, _shift(be, sc, j, theta)]
     rest = iter(_all_but_one(s, factors))
     for k in range(len(sc.omega)):
         wk = sc.omega[k]
         if k == j:
-            xi = _shift(be, sc, j, _shift(be, sc, j, q)) * (-1 / (wj * wj))
+            xi = _shift(be, sc, j, _shift(be, sc, j, q)) * inv_l2
         else:
             qk = next(rest)
-            coef = -(sc.b[k] * wk) / (wj * wj * wj * bj * (wk * wk - wj * wj))
+            coef = (sc.b[k] * wk) * inv_l2 / (wj * bj * _delta(sc, k, j))
             xi = _shift(be, sc, j, _shift(be, sc, j, _L(be, sc, j, qk))) * coef
         out += [xi, _shift(be, sc, j, xi) * (1 / wk)]
     return out
@@ -252,6 +359,10 @@ class ModalSeries:
         Chebyshev coefficients of the oscillating parts.
     omega : ndarray, shape (N,)
         Their frequencies.
+    decay : ndarray, shape (N,), or None
+        Decay rates ``zeta_j w_j`` of damped oscillating parts: the factor
+        ``e^{i w_j (t - t0)}`` becomes ``e^{(-decay_j + i w_j)(t - t0)}``, ``w_j`` being
+        the damped frequencies. None: undamped.
     """
 
     t0: float
@@ -259,6 +370,7 @@ class ModalSeries:
     rigid: np.ndarray
     modal: np.ndarray | None = None
     omega: np.ndarray | None = None
+    decay: np.ndarray | None = None
 
     @cached_property
     def _modal_re(self) -> np.ndarray:
@@ -291,8 +403,12 @@ class ModalSeries:
                 g_re = (vand @ self._modal_re).reshape(tt.size, n, k)
                 g_im = (vand @ self._modal_im).reshape(tt.size, n, k)
                 phase = np.outer(tt - self.t0, self.omega)
-                val = val + np.einsum("mn,mnk->mk", np.cos(phase), g_re)
-                val = val - np.einsum("mn,mnk->mk", np.sin(phase), g_im)
+                cph, sph = np.cos(phase), np.sin(phase)
+                if self.decay is not None:
+                    env = np.exp(-np.outer(tt - self.t0, self.decay))
+                    cph, sph = cph * env, sph * env
+                val = val + np.einsum("mn,mnk->mk", cph, g_re)
+                val = val - np.einsum("mn,mnk->mk", sph, g_im)
             out[:, a : a + chunk] = val.T
         return out.reshape((k, *t.shape))
 
@@ -322,6 +438,11 @@ class ModalSeries:
             g_re = vand @ self.modal[:, :, column].real.astype(ld)
             g_im = vand @ self.modal[:, :, column].imag.astype(ld)
             phase = np.outer(tl - ld(self.t0), self.omega.astype(ld))
-            val = val + np.sum(np.cos(phase) * g_re, axis=1) - np.sum(np.sin(phase) * g_im, axis=1)
+            cph, sph = np.cos(phase), np.sin(phase)
+            if self.decay is not None:
+                env = np.exp(-np.outer(tl - ld(self.t0), self.decay.astype(ld)))
+                cph, sph = cph * env, sph * env
+            val = val + np.sum(cph * g_re, axis=1) - np.sum(sph * g_im, axis=1)
+
         diff = (v64 - val).astype(float)
         return float(np.sqrt(np.mean(diff**2)))

@@ -120,8 +120,15 @@ def peak_abs(
     return best
 
 
-def free_motion(omega: np.ndarray, x0: np.ndarray, t0: float, t: object) -> np.ndarray:
+def free_motion(
+    omega: np.ndarray, x0: np.ndarray, t0: float, t: object, zeta: object = None
+) -> np.ndarray:
     """``exp(A (t - t0)) x0``: the hub coasts, each mode rotates in its ``(xi, eta)`` plane.
+
+    With damping ratios ``zeta`` each mode decays (docs/theory.md section 12.4):
+    ``xi = e^{-zeta w dt} [xi0 cos + (eta0 + zeta xi0)/s sin]``,
+    ``eta = e^{-zeta w dt} [eta0 cos - (xi0 + zeta eta0)/s sin]`` with the phase
+    ``w s dt``, ``s = sqrt(1 - zeta^2)``.
 
     Returns shape ``(2N + 2,) + t.shape``.
     """
@@ -130,10 +137,22 @@ def free_motion(omega: np.ndarray, x0: np.ndarray, t0: float, t: object) -> np.n
     out = np.empty((x0.size, *t.shape))
     out[0] = x0[0] + x0[1] * dt
     out[1] = x0[1]
-    phase = np.multiply.outer(omega, dt)
-    c, s = np.cos(phase), np.sin(phase)
     xi, eta = x0[2::2], x0[3::2]
     shape = (-1,) + (1,) * dt.ndim
+    if zeta is not None and np.any(np.asarray(zeta) != 0.0):
+        z = np.asarray(zeta, dtype=float)
+        sq = np.sqrt(1.0 - z * z)
+        phase = np.multiply.outer(omega * sq, dt)
+        with np.errstate(over="ignore", under="ignore"):
+            env = np.exp(-np.multiply.outer(z * omega, dt))
+        c, s = np.cos(phase) * env, np.sin(phase) * env
+        a = ((eta + z * xi) / sq).reshape(shape)
+        bb = ((xi + z * eta) / sq).reshape(shape)
+        out[2::2] = xi.reshape(shape) * c + a * s
+        out[3::2] = eta.reshape(shape) * c - bb * s
+        return out
+    phase = np.multiply.outer(omega, dt)
+    c, s = np.cos(phase), np.sin(phase)
     out[2::2] = xi.reshape(shape) * c + eta.reshape(shape) * s
     out[3::2] = eta.reshape(shape) * c - xi.reshape(shape) * s
     return out

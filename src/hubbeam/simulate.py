@@ -15,6 +15,12 @@ and for mode ``j``, with ``z_j = xi_j + i eta_j`` (so that ``z_j' = -i omega_j z
 
     z_j(t) = exp(-i omega_j (t - t0)) z_j(t0) + i b_j int_{t0}^{t} exp(-i omega_j (t - s)) v(s) ds.
 
+With a modal damping ratio ``zeta_j`` (``eta_j' = -omega_j xi_j - 2 zeta_j omega_j eta_j + b_j v``)
+the same holds for ``z_j = (s_j + i zeta_j) xi_j + i eta_j``, ``s_j = sqrt(1 - zeta_j^2)``, with
+``exp(-i omega_j (t - s))`` replaced by the damped kernel
+``exp(-(zeta_j omega_j + i omega_j s_j)(t - s))`` (docs/theory.md section 12.4); the phase
+keeps its double-double form and the decay is a real factor.
+
 The free part is exact whatever ``omega_j (t - t0)`` is. The integrals are computed with
 composite Gauss-Legendre rules on uniform panels whose width keeps the phase swept by the
 fastest mode within one panel at most ``nodes_per_panel / 2`` radians (about 12 nodes per
@@ -270,12 +276,42 @@ def free_response(model: HubBeam, x0: object, t: object, t0: float = 0.0) -> np.
     out = np.empty((model.n_states, *tt.shape))
     out[0] = x0[0] + x0[1] * d_hi + x0[1] * d_lo
     out[1] = x0[1]
-    w = model.omega.reshape((-1,) + (1,) * tt.ndim)
+    shape = (-1,) + (1,) * tt.ndim
+    wd, decay, _ = _rates(model)
+    w = wd.reshape(shape)
     rot = _expmi(*_dd_times(w, d_hi, d_lo))
-    z = rot * (x0[2::2] + 1j * x0[3::2]).reshape(w.shape)
-    out[2::2] = z.real
-    out[3::2] = z.imag
+    if decay is not None:
+        with np.errstate(over="ignore", under="ignore"):
+            rot = rot * np.exp(-decay.reshape(shape) * (d_hi + d_lo))
+    z = rot * _to_z(model, x0[2::2], x0[3::2]).reshape(w.shape)
+    out[2::2], out[3::2] = _from_z(model, z, shape)
     return out
+
+
+def _rates(model: HubBeam):
+    """``(omega_j s_j, zeta_j omega_j, s_j)``; ``(omega, None, None)`` without damping."""
+    zeta = getattr(model, "zeta", None)
+    if zeta is None or not np.any(zeta != 0.0):
+        return model.omega, None, None
+    s = np.sqrt(1.0 - zeta * zeta)
+    return model.omega * s, zeta * model.omega, s
+
+
+def _to_z(model: HubBeam, xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    """``z = (s + i zeta) xi + i eta`` (``xi + i eta`` without damping)."""
+    _, decay, s = _rates(model)
+    if decay is None:
+        return xi + 1j * eta
+    return (s + 1j * model.zeta) * xi + 1j * eta
+
+
+def _from_z(model: HubBeam, z: np.ndarray, shape=(-1,)):
+    """``(xi, eta)`` from ``z``."""
+    _, decay, s = _rates(model)
+    if decay is None:
+        return z.real, z.imag
+    xi = z.real / s.reshape(shape)
+    return xi, z.imag - model.zeta.reshape(shape) * xi
 
 
 # -- argument checks ------------------------------------------------------------------------
@@ -465,7 +501,7 @@ def _interval_integrals(
     which changes that phase by a few ulps); the sum over a block's nodes is a real matrix
     product. Only the first factor is formed per block.
     """
-    omega = model.omega
+    omega, decay, _ = _rates(model)
     n_modes = omega.size
     n_int = counts.size
     h_int = np.diff(grid) / counts
@@ -491,6 +527,9 @@ def _interval_integrals(
             h_col = np.repeat(h_int[iv], sizes)
             starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
             outer = _expmi(*_outer_phase(omega, h_col, k_col))  # (N, Q)
+            if decay is not None:
+                with np.errstate(under="ignore"):
+                    outer = outer * np.exp(-np.outer(decay, h_col * k_col))
             for r, ((g, _), out) in enumerate(zip(rules, acc, strict=True)):
                 vw = np.concatenate([samples[k][r] for k in members])  # (Q, B n)
                 key = (r, grp)
@@ -498,6 +537,10 @@ def _interval_integrals(
                     if len(inner) >= 4 * len(rules):
                         inner.clear()
                     inner[key] = _expmi(*_block_phase(omega, plan.width[grp], bsz, g))
+                    if decay is not None:
+                        lag = plan.width[grp] * _offsets(bsz, g)
+                        with np.errstate(under="ignore"):
+                            inner[key] = inner[key] * np.exp(-np.outer(decay, lag))
                 pm = inner[key]  # (N, B n)
                 vsum = vw.sum(axis=1)
                 moment = h_col * (k_col * vsum + vw @ _offsets(bsz, g))
@@ -590,17 +633,21 @@ def _propagate(model: HubBeam, x0: np.ndarray, grid: np.ndarray, it: _Integrals)
     states = np.empty((model.n_states, grid.size))
     states[:, 0] = x0
     theta, rate = x0[0], x0[1]
-    z = x0[2::2] + 1j * x0[3::2]
+    z = _to_z(model, x0[2::2], x0[3::2])
     ib = 1j * model.b
+    wd, decay, _ = _rates(model)
     for i in range(grid.size - 1):
         d_hi, d_lo = _two_sum(grid[i + 1], -grid[i])
         theta = theta + rate * d_hi + rate * d_lo + it.angle[i]
         rate = rate + it.rate[i]
-        z = _expmi(*_dd_times(model.omega, d_hi, d_lo)) * z + ib * it.modal[:, i]
+        rot = _expmi(*_dd_times(wd, d_hi, d_lo))
+        if decay is not None:
+            with np.errstate(under="ignore"):
+                rot = rot * np.exp(-decay * (d_hi + d_lo))
+        z = rot * z + ib * it.modal[:, i]
         states[0, i + 1] = theta
         states[1, i + 1] = rate
-        states[2::2, i + 1] = z.real
-        states[3::2, i + 1] = z.imag
+        states[2::2, i + 1], states[3::2, i + 1] = _from_z(model, z)
     return states
 
 

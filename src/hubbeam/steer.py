@@ -182,6 +182,12 @@ class Maneuver(PhysicalOutputs):
 
     __call__ = control
 
+    @property
+    def _zeta(self):
+        """The model's damping ratios (None for an undamped model)."""
+        z = getattr(self.model, "zeta", None)
+        return z if z is not None and np.any(z != 0.0) else None
+
     @cached_property
     def _state_series(self) -> tuple[ModalSeries, bool]:
         return _in_backend(self._precision, self.trajectory, self._problem, "state")
@@ -202,13 +208,17 @@ class Maneuver(PhysicalOutputs):
             s = flat[inside]
             x = series(s)
             if free:
-                x = x + free_motion(self.model.omega, self._problem.x0, self.t0, s)
+                x = x + free_motion(self.model.omega, self._problem.x0, self.t0, s, self._zeta)
             x[0] += self.x0[0]  # the plan is made for the angle measured from theta(t0)
             out[:, inside] = x
         if np.any(before):
-            out[:, before] = free_motion(self.model.omega, self.x0, self.t0, flat[before])
+            out[:, before] = free_motion(
+                self.model.omega, self.x0, self.t0, flat[before], self._zeta
+            )
         if np.any(after):
-            out[:, after] = free_motion(self.model.omega, self.x1, self.t1, flat[after])
+            out[:, after] = free_motion(
+                self.model.omega, self.x1, self.t1, flat[after], self._zeta
+            )
         return out.reshape((self.model.n_states, *tt.shape))
 
     def flat_output(self, t: object, derivative: int = 0) -> np.ndarray:
@@ -281,10 +291,19 @@ def _free_flat(problem: Problem, t: np.ndarray, k: int) -> np.ndarray:
     """k-th derivative of the flat output of the free motion from ``x0``."""
     from .flat import flat_coefficients
 
-    chat = flat_coefficients(problem.omega, problem.b)
+    chat = flat_coefficients(problem.omega, problem.b, problem.zeta)
     x0, w = problem.x0, problem.omega
     dt = t - problem.t0
     rigid = {0: x0[0] + x0[1] * dt, 1: np.full_like(dt, x0[1])}.get(k, np.zeros_like(dt))
+    if problem.damped:  # docs/theory.md section 12.4
+        zeta = np.asarray(problem.zeta, dtype=float)
+        if k == 0:
+            rigid = rigid - float(np.sum(2.0 * zeta / w)) * x0[1]
+        lam = problem.exponents
+        z = x0[2::2] - 1j * (x0[3::2] + zeta * x0[2::2]) / np.sqrt(1.0 - zeta * zeta)
+        with np.errstate(over="ignore", invalid="ignore"):
+            modal = ((chat * z * lam**k)[:, None] * np.exp(np.outer(lam, dt))).real
+        return rigid + modal.sum(axis=0)
     z = x0[2::2] - 1j * x0[3::2]
     with np.errstate(over="ignore", invalid="ignore"):
         modal = ((chat * z * (1j * w) ** k)[:, None] * np.exp(1j * np.outer(w, dt))).real
@@ -477,7 +496,7 @@ def steer(
     pa[0], pb[0] = 0.0, xb[0] - xa[0]
     if not np.isfinite(pb[0]):
         raise ValueError("x1[0] - x0[0] (the hub angle to travel) is not finite")
-    problem = Problem(model.omega, model.b, pa, pb, ta, tb)
+    problem = Problem(model.omega, model.b, pa, pb, ta, tb, getattr(model, "zeta", None))
     family = default_family(problem) if trajectory is None else trajectory
     check_family(family)
     family = prepare(family, model, problem)

@@ -56,6 +56,19 @@ class Problem:
     x1: np.ndarray
     t0: float
     t1: float
+    zeta: np.ndarray | None = None  # modal damping ratios; None or zeros: undamped
+
+    @property
+    def damped(self) -> bool:
+        """Whether any mode is damped (docs/theory.md section 12.4)."""
+        return self.zeta is not None and bool(np.any(np.asarray(self.zeta) != 0.0))
+
+    @property
+    def exponents(self) -> np.ndarray:
+        """``lambda_j``: the free motion of mode ``j`` goes like ``e^{lambda_j t}``."""
+        if not self.damped:
+            return 1j * self.omega
+        return flat.damped_exponents(self.omega, np.asarray(self.zeta, dtype=float))
 
     @property
     def n_modes(self) -> int:
@@ -84,15 +97,45 @@ def _series(be, problem: Problem, rigid: list, modal: dict[int, list] | None) ->
     js = list(modal)
     coef = be.chebyshev([p for j in js for p in modal[j]]).reshape(m, len(js), k)
     g[:, js, :] = coef * weights[js][None, :, None]
+    if problem.damped:
+        lam = problem.exponents
+        return ModalSeries(problem.t0, problem.t1, r, g, lam.imag.copy(), -lam.real)
     return ModalSeries(problem.t0, problem.t1, r, g, problem.omega)
 
 
 def _mode_weights(problem: Problem) -> np.ndarray:
-    """``E_j``: ``xi_j^b(t) - xi_j^a(t) = Re[E_j e^{i w_j (t - t0)}]``."""
+    """``E_j``: ``xi_j^b(t) - xi_j^a(t) = Re[E_j e^{i w_j (t - t0)}]``.
+
+    With damping, ``z = xi - i (eta + zeta xi)/sqrt(1 - zeta^2)`` and the exponent is
+    ``lambda_j`` (docs/theory.md section 12.4): ``E_j = z_1 e^{-lambda_j T} - z_0``. A
+    vibrating end state of a mode so damped that ``e^{zeta w T}`` overflows is refused.
+    """
     w, T = problem.omega, problem.T
-    z0 = problem.x0[2::2] - 1j * problem.x0[3::2]
-    z1 = problem.x1[2::2] - 1j * problem.x1[3::2]
-    return z1 * np.exp(-1j * w * T) - z0
+    if not problem.damped:
+        z0 = problem.x0[2::2] - 1j * problem.x0[3::2]
+        z1 = problem.x1[2::2] - 1j * problem.x1[3::2]
+        return z1 * np.exp(-1j * w * T) - z0
+    zeta = np.asarray(problem.zeta, dtype=float)
+    s = np.sqrt(1.0 - zeta * zeta)
+
+    def z(x):
+        xi, eta = x[2::2], x[3::2]
+        return xi - 1j * (eta + zeta * xi) / s
+
+    z0, z1 = z(problem.x0), z(problem.x1)
+    moving = z1 != 0
+    with np.errstate(over="ignore", invalid="ignore"):
+        grow = np.where(moving, np.exp(-problem.exponents * T), 0.0)
+        e = np.where(moving, z1 * grow, 0.0) - z0
+    bad = np.flatnonzero(~np.isfinite(e))
+    if bad.size:
+        j = int(bad[0])
+        raise ValueError(
+            f"x1 sets mode {j + 1} vibrating, but its damping over the plan "
+            f"(zeta w T = {zeta[j] * w[j] * T:.3g}) is beyond float64 for the free-motion "
+            "blend: give that mode's amplitude 0 in x1, or plan over a shorter time"
+        )
+    return e
 
 
 @dataclass(frozen=True)
@@ -117,19 +160,19 @@ class MinimalPolynomial:
 
     def control(self, be, problem: Problem) -> ModalSeries:
         """The control of Theorem 2 for this polynomial, in backend ``be``."""
-        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T, problem.zeta)
         p = self._poly(be, problem, sc)
         return _series(be, problem, [flat.rigid_control(be, sc, p)], None)
 
     def state(self, be, problem: Problem) -> tuple[ModalSeries, bool]:
         """Series of the state; the flag says whether the free motion must be added."""
-        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T, problem.zeta)
         p = self._poly(be, problem, sc)
         return _series(be, problem, flat.rigid_state(be, sc, p), None), False
 
     def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
         """``Y`` or one of its derivatives, in backend ``be``."""
-        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T, problem.zeta)
         p = self._poly(be, problem, sc)
         return _series(be, problem, [flat.rigid_flat(be, sc, p, derivative)], None), False
 
@@ -186,21 +229,21 @@ class RobustPolynomial:
 
     def control(self, be, problem: Problem) -> ModalSeries:
         """``v = D^2 F(D)^order [Theta s]``, in backend ``be``."""
-        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T, problem.zeta)
         return _series(
             be, problem, [flat.rigid_control(be, sc, self._poly(be, problem, sc))], None
         )
 
     def state(self, be, problem: Problem) -> tuple[ModalSeries, bool]:
         """The planned state (the free motion is not added: rest-to-rest)."""
-        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T, problem.zeta)
         return _series(
             be, problem, flat.rigid_state(be, sc, self._poly(be, problem, sc)), None
         ), False
 
     def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
         """``Y`` or one of its derivatives, in backend ``be``."""
-        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T, problem.zeta)
         p = self._poly(be, problem, sc)
         return _series(be, problem, [flat.rigid_flat(be, sc, p, derivative)], None), False
 
@@ -212,6 +255,8 @@ def _endpoint_derivatives(be, problem: Problem, sc, x: np.ndarray) -> list:
     ``Y^(2m+1) = [m = 0] eta_0 + sum_j chat_j w_j (-w_j^2)^m eta_j`` (the corrected (3.12)).
     """
     n = problem.n_modes
+    if sc.lam is not None:
+        return _damped_endpoint_derivatives(be, problem, sc, x)
     chat = _chat(be, sc)
     xi = [be.real(v) for v in x[2::2]]
     eta = [be.real(v) for v in x[3::2]]
@@ -234,9 +279,57 @@ def _endpoint_derivatives(be, problem: Problem, sc, x: np.ndarray) -> list:
     return out
 
 
+def _damped_endpoint_derivatives(be, problem: Problem, sc, x: np.ndarray) -> list:
+    """``T^k Y^(k)`` at a boundary state of the damped model (docs/theory.md 12.4):
+    ``Y^(k) = [k = 0] (theta - F'(0) theta') + [k = 1] theta' + sum_j Re[chat_j z_j
+    lambda_j^k]`` with the complex ``chat_j`` of :func:`_chat`."""
+    n = problem.n_modes
+    chat = _chat(be, sc)
+    zs = []
+    for j in range(n):
+        xi, eta = be.real(x[2 + 2 * j]), be.real(x[3 + 2 * j])
+        zj = sc.zeta[j]
+        zs.append(xi - sc.i * ((eta + zj * xi) / flat._sqrt(1 - zj * zj)))
+    f1 = be.real(0.0)
+    for j in range(n):
+        f1 = f1 + 2 * sc.zeta[j] / sc.omega[j]
+    moving = [j for j in range(n) if x[2 + 2 * j] != 0 or x[3 + 2 * j] != 0]
+    out = []
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            powers = [chat[j] * zs[j] for j in moving]
+            for k in range(2 * n + 2):
+                acc = be.real(0.0)
+                if k == 0:
+                    acc = be.real(x[0]) - f1 * be.real(x[1])
+                elif k == 1:
+                    acc = be.real(x[1])
+                for idx in range(len(moving)):
+                    acc = acc + powers[idx].real
+                    powers[idx] = powers[idx] * sc.lam[moving[idx]]
+                out.append(acc * sc.T**k)
+    except (OverflowError, FloatingPointError, ZeroDivisionError) as exc:
+        raise InsufficientPrecision(f"endpoint data of the flat output: {exc}") from None
+    if be.name == "float64" and not np.all(np.isfinite(np.asarray(out, dtype=float))):
+        raise InsufficientPrecision("endpoint derivatives of the flat output overflow float64")
+    return out
+
+
 def _chat(be, sc) -> list:
-    """``chat_j = c_j / c0`` as backend scalars (may under/overflow in float64)."""
-    return flat_ratios(sc.omega, sc.b)
+    """``chat_j = c_j / c0`` as backend scalars (may under/overflow in float64).
+
+    Damped: the complex ``w_j / (b_j lambda_j^2 prod_{i != j} delta_ij / w_i^2)``."""
+    if sc.lam is None:
+        return flat_ratios(sc.omega, sc.b)
+    out = []
+    for j in range(len(sc.omega)):
+        acc = sc.omega[j] * flat._inv_lam2(sc, j) / sc.b[j]
+        for i in range(len(sc.omega)):
+            if i != j:
+                wi2 = sc.omega[i] * sc.omega[i]
+                acc = acc * (wi2 / flat._delta(sc, i, j))
+        out.append(acc)
+    return out
 
 
 @dataclass(frozen=True)
@@ -337,7 +430,7 @@ class FreeMotionBlend:
         return self.transition.degree(n_modes) + 1
 
     def _parts(self, be, problem: Problem):
-        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+        sc = flat.scalars(be, problem.omega, problem.b, problem.T, problem.zeta)
         n = problem.n_modes
         if getattr(self.transition, "exact_beta", False):
             s = be.transition(2 * n + 2)  # exact rationals in the multiprecision backend
@@ -345,6 +438,9 @@ class FreeMotionBlend:
             s = be.bernstein(check_transition(self.transition, n))
         x0, x1, T = problem.x0, problem.x1, problem.T
         r0 = x1[0] - x1[1] * T - x0[0]
+        if problem.damped:  # the rigid part of Y is theta - F'(0) theta' + theta' t
+            f1 = float(np.sum(2.0 * np.asarray(problem.zeta) / problem.omega))
+            r0 = r0 - f1 * (x1[1] - x0[1])
         r1 = (x1[1] - x0[1]) * T
         sr = be.mul_linear(s, be.real(r0), be.real(r1))
         s_modal = be.complex_poly(be.fit(s))
@@ -369,7 +465,10 @@ def blend_control(be, problem: Problem, parts) -> ModalSeries:
     """The control of a blend from its ``(scalars, rigid part, modal s, active modes)``."""
     sc, sr, s, active = parts
     if be.name == "float64":
-        gs = flat.modal_controls_float64(be, problem.omega, problem.b, problem.T, active, s)
+        gs = flat.modal_controls_float64(
+            be, problem.omega, problem.b, problem.T, active, s, problem.zeta
+        )
+
         modal = {j: [g] for j, g in zip(active, gs, strict=True)}
     else:
         modal = {j: [flat.modal_control(be, sc, j, s)] for j in active}
