@@ -109,3 +109,38 @@ def test_binary_file(tmp_path):
 def test_beam_to_toml_needs_hub_inertia():
     with pytest.raises(ValueError, match="hub_inertia"):
         beam_to_toml(Beam(length=1, EI=1, rho=1))
+
+
+def test_tip_body_damping_and_friction_keys(tmp_path):
+    from hubbeam.beam import rotary_flexible_link
+    from hubbeam.beamfile import BeamFileError, beam_to_toml, load_beam
+
+    p = tmp_path / "arm.toml"
+    p.write_text(
+        "length = 1.0\nEI = 2.0\nrho = 0.5\nhub_inertia = 0.1\ntip_mass = 0.1\n"
+        "tip_inertia = 0.002\ndamping = [0.01, 0.02, 0.03]\nhub_friction = [0.015, 0.001]\n"
+    )
+    b = load_beam(p)
+    assert (b.tip_mass, b.tip_inertia) == (0.1, 0.002)
+    assert b.damping == (0.01, 0.02, 0.03) and b.hub_friction == (0.015, 0.001)
+    q = tmp_path / "again.toml"
+    q.write_text(beam_to_toml(b))
+    assert load_beam(q) == b
+    from hubbeam.beamfile import example_path
+
+    shipped = example_path("rotary_flexible_link")
+    assert load_beam(shipped) == rotary_flexible_link()
+    for bad, key in (
+        ("tip_mass = -0.1", "tip_mass"),
+        ("tip_inertia = -1.0", "tip_inertia"),
+        ("damping = 1.0", "damping"),
+        ("damping = [0.1, 1.5]", "damping"),
+        ('damping = "0.1"', "damping"),
+        ("hub_friction = [0.1]", "hub_friction"),
+        ("hub_friction = 0.1", "hub_friction"),
+        ("hub_friction = [-0.1, 0.0]", "hub_friction"),
+        ("hub_friction = [nan, 0.0]", "hub_friction"),
+    ):
+        p.write_text(f"length = 1.0\nEI = 2.0\nrho = 0.5\nhub_inertia = 0.1\n{bad}\n")
+        with pytest.raises(BeamFileError, match=key):
+            load_beam(p)

@@ -23,6 +23,14 @@ Material form, a rectangular strip bending across its thickness
     offset = 0.04          # [m], optional
     hub_inertia = 0.1      # [kg m^2]
 
+Both forms take these optional keys (docs/theory.md section 12)::
+
+    tip_mass = 0.1           # payload mass at the free end [kg], >= 0 (default 0)
+    tip_inertia = 0.0        # payload rotary inertia [kg m^2], >= 0 (default 0)
+    damping = 0.02           # modal damping ratio, 0 <= zeta < 1: one number, or one per
+                             # mode as an array [0.02, 0.03, ...] (default 0)
+    hub_friction = [0.015, 0.0]  # [viscous N m s/rad, coulomb N m], >= 0 (default none)
+
 The two forms cannot be mixed. Unknown keys, missing keys, values of the wrong type and
 values out of range are errors (:class:`BeamFileError`) whose message names the file and
 the key. The shipped example is ``hubbeam/data/lab_arm.toml`` (:func:`example_path`).
@@ -53,7 +61,7 @@ __all__ = [
 DIRECT_KEYS = ("length", "EI", "rho", "hub_inertia")
 #: Required keys of the material form.
 MATERIAL_KEYS = ("length", "E", "density", "width", "thickness", "hub_inertia")
-_OPTIONAL = ("name", "offset")
+_OPTIONAL = ("name", "offset", "tip_mass", "tip_inertia", "damping", "hub_friction")
 _KNOWN = tuple(dict.fromkeys(DIRECT_KEYS + MATERIAL_KEYS + _OPTIONAL))
 _POSITIVE = ("length", "EI", "rho", "hub_inertia", "E", "density", "width", "thickness")
 _UNITS = {
@@ -66,6 +74,10 @@ _UNITS = {
     "width": "m",
     "thickness": "m",
     "offset": "m",
+    "tip_mass": "kg",
+    "tip_inertia": "kg m^2",
+    "damping": "ratio",
+    "hub_friction": "N m s/rad, N m",
 }
 
 
@@ -146,6 +158,37 @@ def beam_from_mapping(
         )
     values = {k: _number(data, k, source) for k in required}
     values["offset"] = _number(data, "offset", source) if "offset" in data else 0.0
+    for key in ("tip_mass", "tip_inertia"):
+        if key in data:
+            values[key] = _number(data, key, source)
+    for key in ("damping", "hub_friction"):
+        if key in data:
+            raw = data[key]
+            if key == "damping" and not isinstance(raw, list):
+                values[key] = _number(data, key, source)
+            elif isinstance(raw, list) and all(
+                isinstance(x, int | float) and not isinstance(x, bool) for x in raw
+            ):
+                values[key] = tuple(float(x) for x in raw)
+            else:
+                raise BeamFileError(
+                    f"{source}: '{key}' must be "
+                    + (
+                        "a number or an array of numbers"
+                        if key == "damping"
+                        else "an array [viscous, coulomb]"
+                    )
+                    + f" [{_UNITS[key]}], got {raw!r}"
+                )
+    from .beam import damping_ratios, hub_friction
+
+    try:
+        if "damping" in values:
+            damping_ratios("damping", values["damping"])
+        if "hub_friction" in values:
+            hub_friction("hub_friction", values["hub_friction"])
+    except ValueError as exc:
+        raise BeamFileError(f"{source}: {exc}") from None
     name = _name(data, source, default_name)
     try:
         if form == "direct":
@@ -228,6 +271,18 @@ def beam_to_toml(beam: Beam) -> str:
         f"offset = {beam.offset!r}  # [m]",
         f"hub_inertia = {beam.hub_inertia!r}  # [kg m^2]",
     ]
+    if beam.tip_mass:
+        lines.append(f"tip_mass = {beam.tip_mass!r}  # [kg]")
+    if beam.tip_inertia:
+        lines.append(f"tip_inertia = {beam.tip_inertia!r}  # [kg m^2]")
+    if beam.damping != 0.0:
+        d = beam.damping
+        lines.append(
+            f"damping = {list(d) if isinstance(d, tuple) else d!r}  # modal damping ratio"
+        )
+    if beam.hub_friction != (0.0, 0.0):
+        lines.append(f"hub_friction = {list(beam.hub_friction)!r}  # [N m s/rad, N m]")
+
     return "\n".join(lines) + "\n"
 
 

@@ -487,11 +487,18 @@ def _sensitivity(truth: HubBeam, plan: _Plan, errors: np.ndarray, tip) -> tuple[
     omega = np.concatenate([truth.omega * (1.0 + e) for e in errors])
     b = np.tile(truth.b, errors.size)
     try:
-        big = HubBeam.from_modal(omega, b, rho=truth.rho)
+        big = HubBeam.from_modal(
+            omega, b, rho=truth.rho, damping=tuple(np.tile(truth.zeta, errors.size))
+        )
         models = [(big, groups[0])]
     except UncontrollableError:  # two scaled frequencies coincide: one model per error
         models = [
-            (HubBeam.from_modal(truth.omega * (1.0 + e), truth.b, rho=truth.rho), np.array([k]))
+            (
+                HubBeam.from_modal(
+                    truth.omega * (1.0 + e), truth.b, rho=truth.rho, damping=tuple(truth.zeta)
+                ),
+                np.array([k]),
+            )
             for k, e in enumerate(errors)
         ]
     energies = [0.0] * errors.size
@@ -552,7 +559,7 @@ def _measure(
     except ValueError:
         peak_tau = _NAN
     try:
-        peak_m = float(np.max(np.abs(truth.root_moment(ts.x))))
+        peak_m = float(np.max(np.abs(truth.root_moment(ts.x, v))))
     except ValueError:
         peak_m = _NAN
     peak_v, int_v2 = _control_stats(plan, float(np.max(truth.omega)))
@@ -596,8 +603,11 @@ def _models(model_or_beam, n_modes: int, truth_modes: int) -> tuple[HubBeam, Hub
                 f"data, got {truth_modes}"
             )
         mk = HubBeam.from_modal
-        planned = mk(m.omega[:n_modes], m.b[:n_modes], hub_inertia=m.hub_inertia, rho=m.rho)
-        truth = mk(m.omega[:truth_modes], m.b[:truth_modes], hub_inertia=m.hub_inertia, rho=m.rho)
+        extra = {"hub_inertia": m.hub_inertia, "rho": m.rho, "hub_friction": m.hub_friction}
+        planned = mk(m.omega[:n_modes], m.b[:n_modes], damping=tuple(m.zeta[:n_modes]), **extra)
+        truth = mk(
+            m.omega[:truth_modes], m.b[:truth_modes], damping=tuple(m.zeta[:truth_modes]), **extra
+        )
         return planned, truth, "modal-data"
     raise ValueError(
         f"model_or_beam must be a hubbeam.Beam or HubBeam, got {type(model_or_beam).__name__}"

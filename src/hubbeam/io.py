@@ -438,8 +438,8 @@ def sample_maneuver(maneuver: Any, n: int | None = None) -> Samples:
         torque=np.asarray(model.torque(v, x), dtype=float),
         theta=theta,
         theta_dot=rate,
-        tip_deflection=np.asarray(model.tip_deflection(x), dtype=float),
-        root_moment=np.asarray(model.root_moment(x), dtype=float),
+        tip_deflection=np.asarray(model.tip_deflection(x, v), dtype=float),
+        root_moment=np.asarray(model.root_moment(x, v), dtype=float),
         q=np.atleast_2d(q),
         qdot=np.atleast_2d(qdot),
     )

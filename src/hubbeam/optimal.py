@@ -1187,6 +1187,12 @@ def _diagnose(opt, maps, limits, cap, T) -> InfeasibleError:
 def _prepare(opt: Optimal, model: HubBeam, problem: Problem) -> OptimalPlan:
     if not isinstance(model, HubBeam):
         raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
+    if model.is_damped:  # its residual and response kernels are those of undamped modes
+        raise ValueError(
+            "the optimal family does not yet handle modal damping (its response kernels are "
+            "undamped); plan a damped model with the minimal polynomial or the free-motion "
+            "blend (trajectory=FreeMotionBlend(...))"
+        )
     truth = truth_model(model, opt.truth_modes)
     cap = _residual_cap(opt, truth)
     wanted = _limits(opt)

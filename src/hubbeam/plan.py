@@ -108,11 +108,13 @@ class PhysicalOutputs:
         return physical(self, "torque", t)
 
     def tip_deflection(self, t: object) -> np.ndarray:
-        """Tip deflection ``w(l, t)`` [m] along the plan (needs mode shapes)."""
+        """Tip deflection ``w(l, t)`` [m] along the plan (needs mode shapes), with the
+        quasi-static share of the unmodelled modes (``HubBeam.tip_deflection``)."""
         return physical(self, "tip_deflection", t)
 
     def root_moment(self, t: object) -> np.ndarray:
-        """Root bending moment ``EI w_xx(0, t)`` [N m] along the plan (needs mode shapes)."""
+        """Root bending moment ``EI w_xx(0, t)`` [N m] along the plan (needs mode shapes),
+        with the quasi-static share of the unmodelled modes (``HubBeam.root_moment``)."""
         return physical(self, "root_moment", t)
 
 
@@ -179,10 +181,10 @@ def physical(plan: Any, quantity: str, t: object) -> np.ndarray:
     model = plan.model
     if quantity == "torque":
         out = model.torque(plan.control(flat), x)
-    elif quantity == "tip_deflection":
-        out = model.tip_deflection(x)
-    elif quantity == "root_moment":
-        out = model.root_moment(x)
+    elif quantity == "tip_deflection":  # with the mode-acceleration correction
+        out = model.tip_deflection(x, plan.control(flat))
+    elif quantity == "root_moment":  # with the mode-acceleration correction
+        out = model.root_moment(x, plan.control(flat))
     else:  # pragma: no cover - internal use only
         raise ValueError(f"unknown quantity {quantity!r}")
     return np.asarray(out, dtype=float).reshape(tt.shape)

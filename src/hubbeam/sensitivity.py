@@ -191,16 +191,21 @@ def sensitivity(
     z1[:n] = xb[2::2] + 1j * xb[3::2]
     omega = np.outer(1.0 + errors, truth.omega).ravel()  # (P * M,), error-major
     coupling = np.tile(truth.b, errors.size)
+    zeta = np.tile(truth.zeta, errors.size)  # modal damping travels with each mode
     start = np.tile(z0, errors.size)
     final = np.empty(omega.size, dtype=complex)
     worst = 0.0
     for idx in _groups(omega):
         for sub in _distinct(omega, idx):
             try:
-                part = HubBeam.from_modal(omega[sub], coupling[sub], rho=truth.rho)
+                part = HubBeam.from_modal(
+                    omega[sub], coupling[sub], rho=truth.rho, damping=tuple(zeta[sub])
+                )
             except UncontrollableError:  # equal frequencies: simulate them one by one
                 for k in sub:
-                    zf, err = _run(maneuver, omega[[k]], coupling[[k]], start[[k]], t0, t1, brk)
+                    zf, err = _run(
+                        maneuver, omega[[k]], coupling[[k]], start[[k]], t0, t1, brk, zeta[k]
+                    )
                     final[k] = zf[0]
                     worst = max(worst, err)
                 continue
@@ -253,6 +258,6 @@ def _run_model(maneuver, part: HubBeam, z_start, t0, t1, brk):
     return xf[2::2] + 1j * xf[3::2], float(sim.error_estimate)
 
 
-def _run(maneuver, omega, coupling, z_start, t0, t1, brk):
-    part = HubBeam.from_modal(omega, coupling)
+def _run(maneuver, omega, coupling, z_start, t0, t1, brk, zeta=0.0):
+    part = HubBeam.from_modal(omega, coupling, damping=float(zeta))
     return _run_model(maneuver, part, z_start, t0, t1, brk)
