@@ -119,8 +119,9 @@ def test_physical_outputs_follow_from_the_state(plan):
     np.testing.assert_allclose(
         plan.torque(t).ravel(), m.torque(plan.control(t.ravel()), x), rtol=1e-12, atol=1e-12
     )
-    np.testing.assert_allclose(plan.tip_deflection(t).ravel(), m.tip_deflection(x), atol=1e-15)
-    np.testing.assert_allclose(plan.root_moment(t).ravel(), m.root_moment(x), atol=1e-12)
+    v = plan.control(t.ravel())  # plans report the mode-acceleration corrected values
+    np.testing.assert_allclose(plan.tip_deflection(t).ravel(), m.tip_deflection(x, v), atol=1e-15)
+    np.testing.assert_allclose(plan.root_moment(t).ravel(), m.root_moment(x, v), atol=1e-12)
     assert plan.torque(t).shape == t.shape
 
 
