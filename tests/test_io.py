@@ -352,8 +352,9 @@ def test_samples_agree_with_the_maneuver():
     np.testing.assert_array_equal(s.qdot, qdot)
     np.testing.assert_array_equal(s.v, m.control(s.t))
     np.testing.assert_array_equal(s.torque, m.model.torque(m.control(s.t), x))
-    np.testing.assert_array_equal(s.tip_deflection, m.model.tip_deflection(x))
-    np.testing.assert_array_equal(s.root_moment, m.model.root_moment(x))
+    v = m.control(s.t)  # the mode-acceleration corrected outputs
+    np.testing.assert_array_equal(s.tip_deflection, m.model.tip_deflection(x, v))
+    np.testing.assert_array_equal(s.root_moment, m.model.root_moment(x, v))
 
 
 def test_trajectory_csv_round_trip(tmp_path):
