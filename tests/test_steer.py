@@ -262,8 +262,9 @@ def test_physical_outputs_along_the_plan():
     t = np.linspace(0.0, 2.0, 201)
     x = m.state(t)
     np.testing.assert_allclose(m.torque(t), model.torque(m.control(t), x))
-    np.testing.assert_allclose(m.tip_deflection(t), model.tip_deflection(x))
-    np.testing.assert_allclose(m.root_moment(t), model.root_moment(x))
+    v = m.control(t)  # the mode-acceleration corrected outputs
+    np.testing.assert_allclose(m.tip_deflection(t), model.tip_deflection(x, v))
+    np.testing.assert_allclose(m.root_moment(t), model.root_moment(x, v))
     # the hub rate at the end is zero and theta reaches the angle
     assert abs(x[0, -1] - 0.5) < 1e-9 and abs(x[1, -1]) < 1e-9
 
