@@ -29,6 +29,7 @@ _EXPORTS: dict[str, str] = {
     "Beam": "beam",
     "Modes": "beam",
     "lab_arm": "beam",
+    "rotary_flexible_link": "beam",
     "HubBeam": "model",
     "load_beam": "beamfile",
     "beam_to_toml": "beamfile",
