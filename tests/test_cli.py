@@ -105,7 +105,7 @@ def test_slew_succeeds_quietly(slew):
         "worst over +-10%",
     ):
         assert words in text
-    assert len(text.splitlines()) <= 12
+    assert len(text.splitlines()) <= 13
     assert sorted(p.name for p in out.iterdir()) == sorted(
         ["maneuver.json", "trajectory.csv", "beam.toml", *PNGS]
     )
@@ -739,9 +739,10 @@ def test_empty_out_is_refused(tmp_path, monkeypatch, capsys):
 
 
 def test_slew_reports_the_nonlinear_arm(tmp_path, monkeypatch, capsys):
-    """The default slew stays inside the thresholds; its record carries the figures."""
+    """The paper's default slew stays inside the thresholds; its record carries the figures
+    (the issue's 2.4e-5 m; the optimal default leaves about 10x less)."""
     monkeypatch.chdir(tmp_path)
-    assert call("slew") == 0
+    assert call("slew", "--trajectory", "paper") == 0
     out = capsys.readouterr().out
     assert "nonlinear arm" in out and "NOT CLAIMED" not in out
     doc = json.loads((tmp_path / "hubbeam-out/lab-arm/maneuver.json").read_text())

@@ -215,7 +215,8 @@ TRAJECTORIES = {
 #: :data:`OPTIMAL_MAX_PERIODS` periods of the first mode; longer slews (quasi-static: every
 #: family's peaks approach the rigid body's) and searches within limits use the paper's
 #: polynomial, which costs far less there (measured: a 300 s slew of the lab arm runs
-#: 1 min against 5.5 min). ``steer``'s default is ``auto``.
+#: 1 min against 5.5 min), and ``--nonlinear`` (which corrects the paper's plan) use the
+#: paper's polynomial. ``steer``'s default is ``auto``.
 DEFAULT_TRAJECTORY = "optimal"
 OPTIMAL_MAX_PERIODS = 50.0
 #: Default of ``slew --robust`` [percent] where the optimal family is the default (0, no
@@ -226,7 +227,9 @@ DEFAULT_ROBUST = 10.0
 def _resolve_defaults(args: argparse.Namespace, model: HubBeam, duration: float | None) -> None:
     """Fill ``--trajectory`` and ``--robust`` when not given (see :data:`DEFAULT_TRAJECTORY`)."""
     short = False
-    if args.command == "slew" and duration is not None and model.omega.size:
+    if getattr(args, "nonlinear", False):
+        short = False  # nonlinear_steer corrects the paper's plan (the blend it raises)
+    elif args.command == "slew" and duration is not None and model.omega.size:
         short = duration * float(model.omega[0]) / (2 * math.pi) <= OPTIMAL_MAX_PERIODS
     if args.trajectory is None:
         args.trajectory = (
