@@ -36,10 +36,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import bernstein as bz
-from . import flat
 from .nonlinear import HUBS, NonlinearMiss, NonlinearModel, _run, nonlinear_miss
 from .precision import Float64Backend
-from .trajectory import Problem, _mode_weights, blend_control, blend_flat_output, blend_state
+from .trajectory import Problem, blend_control, blend_flat_output, blend_parts, blend_state
 
 __all__ = ["NonlinearCorrected", "NonlinearSteer", "nonlinear_steer"]
 
@@ -71,17 +70,7 @@ class NonlinearCorrected:
         return int(self.points.size)
 
     def _parts(self, be, problem: Problem):
-        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
-        n = problem.n_modes
-        s = be.bernstein(self.points)
-        x0, x1, T = problem.x0, problem.x1, problem.T
-        r0 = x1[0] - x1[1] * T - x0[0]
-        r1 = (x1[1] - x0[1]) * T
-        sr = be.mul_linear(s, be.real(r0), be.real(r1))
-        s_modal = be.complex_poly(be.fit(s))
-        e = _mode_weights(problem)
-        active = [j for j in range(n) if e[j] != 0]
-        return sc, sr, s_modal, active
+        return blend_parts(be, problem, be.bernstein(self.points))
 
     def control(self, be, problem: Problem):
         """The control of the blend, in backend ``be``."""

@@ -52,6 +52,7 @@ from .trajectory import (
     _mode_weights,
     blend_control,
     blend_flat_output,
+    blend_parts,
     blend_state,
 )
 
@@ -379,20 +380,9 @@ class OptimalPlan:
         return np.concatenate([np.zeros(m), self.p_interior, np.zeros(m)])
 
     def _parts(self, be, problem: Problem):
-        sc = flat.scalars(be, problem.omega, problem.b, problem.T)
-        n = problem.n_modes
-        s = be.bernstein(self.s_points())
-        x0, x1, T = problem.x0, problem.x1, problem.T
-        r0 = x1[0] - x1[1] * T - x0[0]
-        r1 = (x1[1] - x0[1]) * T
-        sr = be.mul_linear(s, be.real(r0), be.real(r1))
         pp = self.p_points()
-        if pp is not None:
-            sr = sr + be.fit(be.bernstein(pp))
-        s_modal = be.complex_poly(be.fit(s))
-        e = _mode_weights(problem)
-        active = [j for j in range(n) if e[j] != 0]
-        return sc, sr, s_modal, active
+        extra = None if pp is None else be.fit(be.bernstein(pp))
+        return blend_parts(be, problem, be.bernstein(self.s_points()), extra)
 
     def control(self, be, problem: Problem):
         """The control of the chosen member, in backend ``be`` (as the free-motion blend)."""

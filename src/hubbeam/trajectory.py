@@ -430,23 +430,12 @@ class FreeMotionBlend:
         return self.transition.degree(n_modes) + 1
 
     def _parts(self, be, problem: Problem):
-        sc = flat.scalars(be, problem.omega, problem.b, problem.T, problem.zeta)
         n = problem.n_modes
         if getattr(self.transition, "exact_beta", False):
             s = be.transition(2 * n + 2)  # exact rationals in the multiprecision backend
         else:
             s = be.bernstein(check_transition(self.transition, n))
-        x0, x1, T = problem.x0, problem.x1, problem.T
-        r0 = x1[0] - x1[1] * T - x0[0]
-        if problem.damped:  # the rigid part of Y is theta - F'(0) theta' + theta' t
-            f1 = float(np.sum(2.0 * np.asarray(problem.zeta) / problem.omega))
-            r0 = r0 - f1 * (x1[1] - x0[1])
-        r1 = (x1[1] - x0[1]) * T
-        sr = be.mul_linear(s, be.real(r0), be.real(r1))
-        s_modal = be.complex_poly(be.fit(s))
-        e = _mode_weights(problem)
-        active = [j for j in range(n) if e[j] != 0]
-        return sc, sr, s_modal, active
+        return blend_parts(be, problem, s)
 
     def control(self, be, problem: Problem) -> ModalSeries:
         """``v = P(D)[s (Y_b - Y_a)]``, per mode with the shifted operators."""
@@ -459,6 +448,32 @@ class FreeMotionBlend:
     def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
         """``Y - Y_a`` or its derivative (flag True: add ``Y_a``)."""
         return blend_flat_output(be, problem, self._parts(be, problem), derivative)
+
+
+def blend_parts(be, problem: Problem, s, rigid_extra=None) -> tuple:
+    """``(scalars, s r [+ rigid_extra], s as a complex polynomial, active modes)``: what
+    :func:`blend_control`, :func:`blend_state` and :func:`blend_flat_output` take, for the
+    transition ``s`` (a backend polynomial) of a free-motion blend.
+
+    ``r`` is the rigid part of ``Y_b - Y_a``, ``r0 + r1 tau`` (with damping the rigid flat
+    output is ``theta - F'(0) theta' + theta' t``); ``rigid_extra``, a backend polynomial,
+    is added to the rigid part (free rigid points of an optimized member).
+    """
+    sc = flat.scalars(be, problem.omega, problem.b, problem.T, problem.zeta)
+    n = problem.n_modes
+    x0, x1, T = problem.x0, problem.x1, problem.T
+    r0 = x1[0] - x1[1] * T - x0[0]
+    if problem.damped:  # the rigid part of Y is theta - F'(0) theta' + theta' t
+        f1 = float(np.sum(2.0 * np.asarray(problem.zeta) / problem.omega))
+        r0 = r0 - f1 * (x1[1] - x0[1])
+    r1 = (x1[1] - x0[1]) * T
+    sr = be.mul_linear(s, be.real(r0), be.real(r1))
+    if rigid_extra is not None:
+        sr = sr + rigid_extra
+    s_modal = be.complex_poly(be.fit(s))
+    e = _mode_weights(problem)
+    active = [j for j in range(n) if e[j] != 0]
+    return sc, sr, s_modal, active
 
 
 def blend_control(be, problem: Problem, parts) -> ModalSeries:
