@@ -734,7 +734,7 @@ def rotary_flexible_link() -> Beam:
     A consistent uniform section is derived from them (docs/theory.md section 12.7):
     ``rho = m / l = 0.15513 kg/m``, and the clamped-free first mode
     ``omega_1 = (B_1/l)^2 sqrt(EI/rho)`` gives ``EI = rho (omega_1 l^2 / B_1^2)^2 =
-    0.13224 N m^2``. (For aluminium, E = 69 GPa and 2700 kg/m^3, that is a strip about
+    0.13223 N m^2``. (For aluminium, E = 69 GPa and 2700 kg/m^3, that is a strip about
     91 mm x 0.63 mm.) The link is taken clamped on the axis (``d = 0``), and the measured
     damping ratio is applied to every mode.
     """

@@ -402,7 +402,7 @@ class HubBeam:
         docs/theory.md section 12.6): ``+ v (S_w - sum_{j<=N} b_j u_j(l)/omega_j^2)`` with the
         static tip deflection ``S_w`` of :attr:`Beam.tip_deflection_static`. What remains is
         the dynamic part of the unmodelled modes, about
-        ``sum_{j>N} b_j u_j(l) (v'' + 2 zeta_j omega_j v') / omega_j^4``
+        ``-sum_{j>N} b_j u_j(l) (v'' + 2 zeta_j omega_j v') / omega_j^4``
         (see :meth:`truncation_bound`).
         """
         modes = self._need_beam("tip_deflection")
@@ -416,12 +416,12 @@ class HubBeam:
         """Root bending moment ``EI w_xx(0)`` [N m], corrected when ``v`` is given.
 
         Without ``v``: the modal sum ``EI sum_j q_j u_j''(0)``, which misses the quasi-static
-        share of the modes above ``N`` (3.4% low at ``N = 1`` on the default slew). With the
+        share of the modes above ``N`` (3.5% low at ``N = 1`` on the default slew). With the
         hub acceleration ``v``: ``+ EI v (S_M - sum_{j<=N} b_j u_j''(0)/omega_j^2)``, the
         mode-acceleration correction (docs/theory.md section 12.6), with the static root
         curvature ``S_M`` of :attr:`Beam.root_moment_static`. The remaining truncation error
         is the dynamic part of the unmodelled modes,
-        ``EI sum_{j>N} b_j u_j''(0) (v'' + 2 zeta_j omega_j v') / omega_j^4`` to leading order
+        ``-EI sum_{j>N} b_j u_j''(0) (v'' + 2 zeta_j omega_j v') / omega_j^4`` to leading order
         (:meth:`truncation_bound`). Plans pass ``v`` (``Maneuver.root_moment``).
         """
         modes = self._need_beam("root_moment")
