@@ -182,9 +182,15 @@ def sample(
         theta, rate_, _, _ = model.physical(x)
         parts["theta"].append(theta)
         parts["theta_dot"].append(rate_)
-        parts["tip_deflection"].append(np.asarray(model.tip_deflection(x), dtype=float))
-        parts["root_moment"].append(np.asarray(model.root_moment(x), dtype=float))
-        if thickness is not None:
+        vt = np.asarray(plan.control(tt), dtype=float)
+        # with the quasi-static share of the unmodelled modes, as the plan reports them
+        tip = np.asarray(model.tip_deflection(x, vt), dtype=float)
+        moment = np.asarray(model.root_moment(x, vt), dtype=float)
+        parts["tip_deflection"].append(tip)
+        parts["root_moment"].append(moment)
+        if thickness is not None and gauge == 0.0:
+            parts["root_strain"].append(0.5 * thickness * moment / model.beam.EI)
+        elif thickness is not None:  # the modal sum (no static share away from the root)
             _, _, q, _ = model.physical(x)
             curv = model.beam.shapes(model.n_modes, np.array([gauge]), 2)[:, 0]
             parts["root_strain"].append(0.5 * thickness * (curv @ q))
@@ -193,8 +199,8 @@ def sample(
             parts["v"].append(np.asarray(plan.control(nodes)) @ w / 2.0)
             parts["torque"].append(np.asarray(plan.torque(nodes)) @ w / 2.0)
         else:
-            parts["v"].append(np.asarray(plan.control(tt), dtype=float))
-            parts["torque"].append(np.asarray(model.torque(plan.control(tt), x), dtype=float))
+            parts["v"].append(vt)
+            parts["torque"].append(np.asarray(model.torque(vt, x), dtype=float))
     cols = {k: np.concatenate(v) if v else None for k, v in parts.items()}
     if progress is not None:
         progress(1.0, "sampled")

@@ -505,7 +505,12 @@ def _beam(p: Path, table: dict):
     table = dict(table)
     builtin = table.pop("builtin", None)
     file = table.pop("file", None)
-    file_keys = {k: table.pop(k) for k in list(table) if k in BEAM_FILE_KEYS}
+    # keys that a beam file may carry but that also modify a built-in or file beam: alone,
+    # they are modifiers (set with dataclasses.replace below), not a beam of their own
+    modifiers = {"tip_mass", "tip_inertia", "damping", "hub_friction"}
+    defining = [k for k in table if k in BEAM_FILE_KEYS and k not in modifiers]
+    keys = BEAM_FILE_KEYS if defining else set(BEAM_FILE_KEYS) - modifiers
+    file_keys = {k: table.pop(k) for k in list(table) if k in keys}
     sources = sum(x is not None for x in (builtin, file)) + bool(file_keys)
     if sources > 1:
         raise _err(p, "beam", "give one of builtin, file or the keys of a beam file")
