@@ -8,6 +8,7 @@ the independent simulator (itself checked here against scipy).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -271,17 +272,7 @@ def test_undamped_models_refused_by_undamped_only_planners():
 
 
 def test_lab_arm_damped_default_slew():
-    beam = Beam.from_material(
-        length=1.0,
-        E=69e9,
-        density=2700.0,
-        width=0.05,
-        thickness=0.004,
-        offset=0.04,
-        hub_inertia=0.1,
-        damping=0.02,
-        hub_friction=(0.01, 0.005),
-    )
+    beam = dataclasses.replace(lab_arm(), damping=0.02, hub_friction=(0.01, 0.005))
     m = HubBeam(beam, 4)
     x1 = np.zeros(m.n_states)
     x1[0] = math.pi / 2

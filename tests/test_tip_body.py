@@ -15,6 +15,7 @@ References are independent of the code under test:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mpmath as mp
@@ -209,16 +210,7 @@ def test_payload_moves_the_lab_arm():
     from hubbeam import lab_arm
 
     bare = lab_arm()
-    loaded = Beam.from_material(
-        length=1.0,
-        E=69e9,
-        density=2700.0,
-        width=0.05,
-        thickness=0.004,
-        offset=0.04,
-        hub_inertia=0.1,
-        tip_mass=0.1,
-    )
+    loaded = dataclasses.replace(lab_arm(), tip_mass=0.1)
     ratio = loaded.frequencies(1)[0] / bare.frequencies(1)[0]
     # independent: the exact determinant at mu = 0.1 / 0.54
     _, ref = _reference_roots(0.1 / 0.54, 0.0, 1)

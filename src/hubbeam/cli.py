@@ -226,11 +226,13 @@ DEFAULT_ROBUST = 10.0
 
 def _resolve_defaults(args: argparse.Namespace, model: HubBeam, duration: float | None) -> None:
     """Fill ``--trajectory`` and ``--robust`` when not given (see :data:`DEFAULT_TRAJECTORY`)."""
-    short = False
-    if getattr(args, "nonlinear", False):
-        short = False  # nonlinear_steer corrects the paper's plan (the blend it raises)
-    elif args.command == "slew" and duration is not None and model.omega.size:
-        short = duration * float(model.omega[0]) / (2 * math.pi) <= OPTIMAL_MAX_PERIODS
+    # nonlinear_steer corrects the paper's plan (the blend it raises): never optimal there
+    short = (
+        args.command == "slew"
+        and not getattr(args, "nonlinear", False)
+        and duration is not None
+        and duration * float(model.omega[0]) / (2 * math.pi) <= OPTIMAL_MAX_PERIODS
+    )
     if args.trajectory is None:
         args.trajectory = (
             DEFAULT_TRAJECTORY if short else ("paper" if args.command == "slew" else "auto")
