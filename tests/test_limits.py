@@ -150,6 +150,13 @@ def test_optimal_family_is_faster_within_the_same_torque():
     # and a rigid body of the arm's inertia needs at least 2 sqrt(J angle / tau) (bang-bang)
     rigid = 2 * np.sqrt(lab_arm().total_inertia * (np.pi / 2) / 1.0)
     assert m.duration >= rigid
+    # the final plan is the quietest member within the limit, not the least-torque one
+    from hubbeam.sensitivity import sensitivity
+
+    loud = rest_to_rest(model, np.pi / 2, m.duration, trajectory=fam.replace(max_torque=1.0))
+    quiet_energy = sensitivity(m, band=0.0, points=1, truth_modes=6).residual_energy[0]
+    loud_energy = sensitivity(loud, band=0.0, points=1, truth_modes=6).residual_energy[0]
+    assert quiet_energy < 0.5 * loud_energy  # measured 0.27 (2 modes, 40 points, 6-mode truth)
 
 
 # -- the drive's time grid and early refusals ----------------------------------------------

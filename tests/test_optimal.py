@@ -257,6 +257,30 @@ def test_robust_band_cuts_the_worst_residual():
     assert robust.peak_control >= plain.peak_control
 
 
+@pytest.mark.parametrize("robust", [None, 0.1])
+def test_least_residual_within_a_torque_limit(robust):
+    """The residual objective with a peak limit (the solver failed on it when the reference
+    member was already near-exact on the truth: its rows were scaled by that residual)."""
+    from hubbeam.sensitivity import sensitivity
+
+    band = robust or 0.0
+    truth = HubBeam(lab_arm(), 4)
+    plain = rest_to_rest(ARM, np.pi / 2, 2.0, trajectory=Optimal(truth_modes=4, degree=40))
+    t, x = truth_state(ARM, truth, plain)
+    limit = 0.9 * float(np.max(np.abs(truth.torque(plain.control(t), x))))
+    fam = Optimal(objective="residual", robust=robust, max_torque=limit, truth_modes=4, degree=40)
+    quiet = rest_to_rest(ARM, np.pi / 2, 2.0, trajectory=fam)
+    t, x = truth_state(ARM, truth, quiet)
+    assert np.max(np.abs(truth.torque(quiet.control(t), x))) <= limit
+    other = Optimal(objective="torque", robust=robust, max_torque=limit, truth_modes=4, degree=40)
+    loud = rest_to_rest(ARM, np.pi / 2, 2.0, trajectory=other)
+    s_quiet = sensitivity(quiet, band=band, points=41, truth_modes=4)
+    s_loud = sensitivity(loud, band=band, points=41, truth_modes=4)
+    assert s_quiet.worst_residual_energy < 1e-3 * s_loud.worst_residual_energy
+    x0, x1 = rest(ARM, np.pi / 2)
+    assert np.linalg.norm(sim_final(ARM, quiet, x0) - x1) <= 1e-9 * np.pi / 2
+
+
 def test_prepare_uses_the_problem_given():
     x0, x1 = rest(TWO, 0.5)
     plan = Optimal(degree=40).prepare(TWO, Problem(TWO.omega, TWO.b, x0, x1, 0.0, 2.0))

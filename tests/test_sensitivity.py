@@ -38,6 +38,24 @@ def test_constant_control_matches_closed_form():
     assert s.worst_residual_energy == pytest.approx(float(np.max(expected)), rel=1e-10)
 
 
+def test_zero_band_with_many_points_repeats_the_nominal_residual():
+    """A zero band repeats e = 0: each distinct error is simulated once (it used to split
+    the repeated frequencies into single modes, 24060 simulations for 401 points)."""
+    w, b, rho, a, T = 3.0, -0.7, 2.5, 0.4, 1.7
+    model = HubBeam.from_modal([w, 8.0], [b, 0.2], rho=rho)
+    s = sensitivity(ConstantPush(a, 0.0, T), band=0.0, points=401, model=model)
+    one = sensitivity(ConstantPush(a, 0.0, T), band=0.0, points=1, model=model)
+    assert s.errors.shape == s.residual_energy.shape == (401,)
+    assert np.all(s.errors == 0.0)
+    np.testing.assert_array_equal(s.residual_energy, one.residual_energy[0])
+    expected = (
+        0.5
+        * rho
+        * sum((2 * bj * a * np.sin(wj * T / 2) / wj) ** 2 for wj, bj in ((w, b), (8.0, 0.2)))
+    )
+    assert s.residual_energy[0] == pytest.approx(expected, rel=1e-10)
+
+
 def test_nominal_point_agrees_with_spillover():
     model = HubBeam(lab_arm(), 2)
     m = rest_to_rest(model, np.pi / 2, 2.0)

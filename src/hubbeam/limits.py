@@ -120,7 +120,9 @@ def fastest_slew(
     **kwargs
         Passed to :func:`hubbeam.rest_to_rest` (``trajectory``, ``rtol``, ``precision``).
         With ``trajectory=hubbeam.optimal.Optimal(...)`` the limits are imposed inside the
-        family (they replace the family's own limits of the same name), on the truth model.
+        family (they replace the family's own limits of the same name), on the truth model;
+        without ``max_residual_energy`` the plan returned is the family's member of least
+        residual on the truth within the limits (:func:`_quietest`, docs/optimal.md).
 
     Returns
     -------
@@ -299,6 +301,30 @@ def _refuse_beyond(model, duration, found, limits, t_max, budget) -> float | Non
     return need
 
 
+#: How much tighter than the limits the fastest slew's duration is searched when its final
+#: plan is the quietest member (:func:`_quietest`), which needs that room: about half of it
+#: in duration (measured on the lab arm: 0.2% longer, the residual 1000x lower).
+FINAL_SLACK = 1e-2
+
+
+def _quietest(family, model: HubBeam):
+    """The family of the fastest slew's final plan.
+
+    At the shortest duration the limits bind, and the family's own objective (a peak or
+    ``int v^2``) has nothing left to trade. Without a residual bound, the final plan is the
+    member of least (worst-case) residual on the truth within the limits, at a duration
+    searched with the limits ``FINAL_SLACK`` tighter. Measured on the lab arm (4 modes,
+    90 deg, 1 N m): 1.4101 s and 1.0e-11 J on 60 modes, against 1.4071 s and 1.1e-8 J for
+    the least-torque member at the shortest duration. With ``max_residual_energy`` the
+    bound is kept and so is the objective.
+    """
+    if family.max_residual_energy is not None:
+        return family
+    if model.beam is None and not family.robust:  # the truth is the model: no residual
+        return family
+    return family.replace(objective="residual")
+
+
 def _fastest_optimal(
     model: HubBeam, angle: float, limits: dict, tol: float, t_max: float, kwargs: dict
 ) -> Maneuver:
@@ -311,16 +337,24 @@ def _fastest_optimal(
 
     family = kwargs.pop("trajectory").replace(**{_PEAKS[k][0]: v for k, v in limits.items()})
     names = ", ".join(f"{_PEAKS[k][0]}={v:g}" for k, v in limits.items())
+    final = _quietest(family, model)
+    # the quietest member needs room below the limits: search the duration for limits
+    # FINAL_SLACK tighter, then plan it with the limits themselves
+    slack = 0.0 if final is family else FINAL_SLACK
+    search = family.replace(**{_PEAKS[k][0]: v * (1 - slack) for k, v in limits.items()})
+    known: dict[float, float] = {}
 
     def excess(duration: float) -> float:
         """``least max_k peak_k / limit_k - 1`` (10 where the residual bound fails)."""
-        x0 = np.zeros(model.n_states)
-        x1 = np.zeros(model.n_states)
-        x1[0] = angle
-        value = least_scaled_peak(
-            family, model, Problem(model.omega, model.b, x0, x1, 0.0, duration)
-        )
-        return min(value, 11.0) - 1.0
+        if duration not in known:  # brentq evaluates the bracket's ends again
+            x0 = np.zeros(model.n_states)
+            x1 = np.zeros(model.n_states)
+            x1[0] = angle
+            value = least_scaled_peak(
+                search, model, Problem(model.omega, model.b, x0, x1, 0.0, duration)
+            )
+            known[duration] = min(value, 11.0) - 1.0
+        return known[duration]
 
     hi = min(1.0, t_max)
     f_hi = excess(hi)
@@ -348,7 +382,7 @@ def _fastest_optimal(
     last = None
     for k in range(16):  # steps of tol, 2 tol, 4 tol, ... above the root
         try:
-            return rest_to_rest(model, angle, min(duration, t_max), trajectory=family, **kwargs)
+            return rest_to_rest(model, angle, min(duration, t_max), trajectory=final, **kwargs)
         except (InfeasibleError, PrecisionError) as exc:
             last = exc
             if duration >= t_max:

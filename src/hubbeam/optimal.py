@@ -91,6 +91,9 @@ SVD_CUTOFF = 1e-9
 _SOLVER_OPTIONS: dict = {}
 #: Weight of the normalized ``int v^2`` added to least-peak objectives to pick one optimum.
 TIE_BREAK = 1e-4
+#: Least worst residual the residual objective aims for, relative to its rows' unit (an
+#: energy 1e-20 of it): below, the residual is rounding noise.
+RESIDUAL_FLOOR = 1e-10
 _SOLVER_OK = ("optimal", "optimal_inaccurate")
 
 
@@ -907,11 +910,11 @@ def _basis(maps: _Maps):
 
 def _solve_once(maps, Q, limits, objective, cap, band):
     """:func:`_solve_program`; for the residual objective retried with the residual rows
-    scaled up 1e3, 1e6, 1e9 when the solver fails (its optimum is then far below the
-    reference member's residual)."""
+    scaled by 1e3, 1e-3 and 1e6 when the solver fails (its optimum can lie many orders
+    below the rows' unit)."""
     out = _solve_program(maps, Q, limits, objective, cap, band, 1.0)
     if objective == "residual" and cap is None:
-        for boost in (1e3, 1e6, 1e9):
+        for boost in (1e3, 1e-3, 1e6):
             if out is not None:
                 break
             out = _solve_program(maps, Q, limits, objective, cap, band, boost)
@@ -936,7 +939,11 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
     if cap is not None or objective == "residual":
         z = maps.residual_rows(band)  # (n_e, M, rows)
         zq = np.concatenate([z.real, z.imag], axis=1)  # (n_e, 2M, rows)
-        unit = cap if cap is not None else max(float(np.max(np.abs(zq[:, :, 0]))), 1e-300)
+        # the least residual's unit: the larger of the reference member's residual and
+        # what a unit step in the free directions changes (the reference can be near-exact
+        # on the truth already, or far off over the band; either alone scales badly)
+        free = float(np.max(np.abs(zq[:, :, 1:]))) if zq.shape[2] > 1 else 0.0
+        unit = cap if cap is not None else max(float(np.max(np.abs(zq[:, :, 0]))), free, 1e-300)
         unit = unit / boost
         b0 = zq[:, :, 0] / unit
         AQ = np.einsum("emr,rk->emk", zq[:, :, 1:], Q) / unit
@@ -974,6 +981,10 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
         u = cp.Variable()
         for b, A in cones:
             cons.extend(_cone(cp, b, A, delta, u))
+        # a residual that can be driven to zero leaves the cones without interior at the
+        # optimum (the solver then fails once peak limits are added): stop at a floor far
+        # below any measurable residual (RESIDUAL_FLOOR of the rows' unit)
+        cons.append(u >= RESIDUAL_FLOOR)
         goal = u
         unit_goal = unit
     elif objective == "minmax":  # the largest peak relative to its limit

@@ -185,6 +185,8 @@ def sensitivity(
     truth = _truth(mdl, m_truth)
     M, n = truth.n_modes, mdl.n_modes
     errors = np.linspace(-b, b, p) if p > 1 else np.zeros(1)
+    # a zero band repeats one error: simulate each distinct error once
+    errors, repeat = np.unique(errors, return_inverse=True)
     z0 = np.zeros(M, dtype=complex)
     z1 = np.zeros(M, dtype=complex)
     z0[:n] = xa[2::2] + 1j * xa[3::2]
@@ -221,6 +223,7 @@ def sensitivity(
     else:
         tip = np.full(errors.size, np.nan)
         root = np.full(errors.size, np.nan)
+    errors, energy, tip, root = (arr[repeat] for arr in (errors, energy, tip, root))
     for arr in (errors, energy, tip, root):
         arr.setflags(write=False)
     return Sensitivity(
