@@ -9,7 +9,9 @@ rate. :func:`sample` samples it at ``t_k = t0 + k / rate``, ``k = 0..K`` with
   ``t_{k+1}``. With ``hold="zoh"`` (zero-order hold) these are the **means** over that step
   (16-point Gauss-Legendre), so that the held torque has the planned impulse on every step
   and the hub ends at rest; with ``hold="linear"`` (first-order hold) the values at ``t_k``;
-- ``tip_deflection`` [m] and ``root_moment`` [N m] at ``t_k``;
+- ``tip_deflection`` [m] and ``root_moment`` [N m] at ``t_k``, as the plan reports them
+  (with the quasi-static and, for a :class:`hubbeam.Maneuver`, the dynamic share of the
+  unmodelled modes: docs/theory.md sections 12.6 and 12.8);
 - ``root_strain`` [1] at ``t_k`` when the section is known (``thickness``): the bending
   strain ``(thickness / 2) w_xx(gauge)`` on the surface at the gauge position.
 
@@ -186,6 +188,9 @@ def sample(
         # with the quasi-static share of the unmodelled modes, as the plan reports them
         tip = np.asarray(model.tip_deflection(x, vt), dtype=float)
         moment = np.asarray(model.root_moment(x, vt), dtype=float)
+        if callable(getattr(plan, "unmodelled_response", None)):  # and their dynamic share
+            tip = tip + plan.unmodelled_response("tip_deflection", tt)
+            moment = moment + plan.unmodelled_response("root_moment", tt)
         parts["tip_deflection"].append(tip)
         parts["root_moment"].append(moment)
         if thickness is not None and gauge == 0.0:

@@ -432,14 +432,19 @@ def sample_maneuver(maneuver: Any, n: int | None = None) -> Samples:
     x = np.asarray(maneuver.state(t))  # evaluated once; the outputs follow from it
     v = np.asarray(maneuver.control(t), dtype=float)
     theta, rate, q, qdot = model.physical(x)
+    tip = np.asarray(model.tip_deflection(x, v), dtype=float)
+    moment = np.asarray(model.root_moment(x, v), dtype=float)
+    if callable(getattr(maneuver, "unmodelled_response", None)):  # docs/theory.md 12.8
+        tip = tip + maneuver.unmodelled_response("tip_deflection", t)
+        moment = moment + maneuver.unmodelled_response("root_moment", t)
     return Samples(
         t=t,
         v=v,
         torque=np.asarray(model.torque(v, x), dtype=float),
         theta=theta,
         theta_dot=rate,
-        tip_deflection=np.asarray(model.tip_deflection(x, v), dtype=float),
-        root_moment=np.asarray(model.root_moment(x, v), dtype=float),
+        tip_deflection=tip,
+        root_moment=moment,
         q=np.atleast_2d(q),
         qdot=np.atleast_2d(qdot),
     )

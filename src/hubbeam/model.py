@@ -13,6 +13,7 @@ torque (section 12.5). A tip body changes only the modal data (section 12.1-12.3
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -462,13 +463,29 @@ class HubBeam:
             return float(self.beam.tip_deflection_static - np.sum(self.b * modes.tip / w2))
         raise ValueError(f"quantity must be 'root_moment' or 'tip_deflection', got {quantity!r}")
 
-    def truncation_bound(self, quantity: str, v1: float, v2: float, modes: int = 2000) -> float:
-        """Leading-order bound of what the corrected ``quantity`` still misses [N m or m].
+    def truncation_bound(
+        self,
+        quantity: str,
+        v1: float,
+        v2: float,
+        modes: int = 2000,
+        *,
+        jump: tuple[float, float] = (0.0, 0.0),
+    ) -> float:
+        """Leading-order bound of what the quasi-static corrected ``quantity`` misses [N m or m].
 
-        ``sum_{N<j<=modes} |b_j g_j| (|v2| + 2 zeta_j omega_j |v1|) / omega_j^4`` with
-        ``g_j = EI u_j''(0)`` (``"root_moment"``) or ``u_j(l)`` (``"tip_deflection"``), for
-        bounds ``v1 >= |v'|`` and ``v2 >= |v''|`` of the plan's jerk and its derivative; the
-        unmodelled modes take the damping ratio of the last modelled one.
+        For the output of :meth:`root_moment` or :meth:`tip_deflection` with ``v``: the
+        smooth part ``sum_{N<j<=modes} |b_j g_j| (|v2| + 2 zeta_j omega_j |v1|) / omega_j^4``
+        with ``g_j = EI u_j''(0)`` (``"root_moment"``) or ``u_j(l)`` (``"tip_deflection"``),
+        for bounds ``v1 >= |v'|`` and ``v2 >= |v''|`` of the plan's jerk and its derivative;
+        the unmodelled modes take the damping ratio of the last modelled one. This holds for
+        a ``v`` that starts and ends smoothly. Where ``v`` or ``v'`` jumps (a plan's ends:
+        the paper's minimal polynomial jumps by ``v(t0)``), the modes above ``N`` ring, and
+        ``jump = (d0, d1)``, bounds of the jumps of ``v`` and ``v'`` at each of the two ends,
+        adds that free vibration, ``2 sum |b_j g_j| (d0 (1 + zeta_j / s_j) / omega_j^2 +
+        d1 / (s_j omega_j^3))``, ``s_j = sqrt(1 - zeta_j^2)`` (docs/theory.md section 12.8).
+        A plan's own :meth:`hubbeam.Maneuver.root_moment` adds both shares; what it still
+        misses is :meth:`hubbeam.Maneuver.truncation_bound`.
         """
         self._need_beam(quantity)
         n = self.n_modes
@@ -490,7 +507,16 @@ class HubBeam:
         w = big.frequencies[sl]
         z = float(self.zeta[-1])
         a1, a2 = abs(val.real_float("v1", v1)), abs(val.real_float("v2", v2))
-        return float(np.sum(np.abs(big.coupling[sl] * g) * (a2 + 2 * z * w * a1) / w**4))
+        gb = np.abs(big.coupling[sl] * g)
+        out = float(np.sum(gb * (a2 + 2 * z * w * a1) / w**4))
+        if jump is not None and tuple(jump) != (0.0, 0.0):
+            if len(tuple(jump)) != 2:
+                raise ValueError("jump must be (d0, d1): bounds of the jumps of v and v'")
+            d0 = abs(val.real_float("jump[0]", jump[0]))
+            d1 = abs(val.real_float("jump[1]", jump[1]))
+            s = math.sqrt(1.0 - z * z)
+            out += 2.0 * float(np.sum(gb * (d0 * (1.0 + z / s) / w**2 + d1 / (s * w**3))))
+        return out
 
     def elastic_energy(self, x: object) -> np.ndarray:
         """Vibration energy ``sum_j (rho/2)(omega_j^2 q_j^2 + q_j'^2)`` [J]."""

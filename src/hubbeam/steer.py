@@ -222,12 +222,75 @@ class Maneuver(PhysicalOutputs):
         return _in_chunks(self, "torque", t)
 
     def tip_deflection(self, t: object) -> np.ndarray:
-        """Tip deflection ``w(l, t)`` [m] along the plan (needs mode shapes); in chunks."""
+        """Tip deflection ``w(l, t)`` [m] along the plan (needs mode shapes); in chunks.
+
+        The modes of the model, the quasi-static share of the modes above ``N``
+        (``HubBeam.tip_deflection(x, v)``, docs/theory.md section 12.6) and their dynamic
+        share (:meth:`unmodelled_response`, section 12.8).
+        """
         return _in_chunks(self, "tip_deflection", t)
 
     def root_moment(self, t: object) -> np.ndarray:
-        """Root bending moment ``EI w_xx(0, t)`` [N m] (needs mode shapes); in chunks."""
+        """Root bending moment ``EI w_xx(0, t)`` [N m] (needs mode shapes); in chunks.
+
+        The modes of the model, the quasi-static share of the modes above ``N``
+        (``HubBeam.root_moment(x, v)``, docs/theory.md section 12.6) and their dynamic
+        share (:meth:`unmodelled_response`, section 12.8): within 1e-7 of the converged
+        value on the default slew for every ``N`` (:meth:`truncation_bound` says what is
+        left for this plan).
+        """
         return _in_chunks(self, "root_moment", t)
+
+    @cached_property
+    def _unmodelled(self):
+        from .unmodelled import series_share
+
+        if getattr(self.model, "beam", None) is None:
+            return None, None
+        return series_share(self.model, self._control, self.peak_control)
+
+    @property
+    def unmodelled(self):
+        """The dynamic share of the modes above ``N`` (``hubbeam.unmodelled.UnmodelledShare``).
+
+        The free vibration that the jumps of ``v`` and its derivatives at ``t0`` and ``t1``
+        set off in the modes above ``N``, and the smooth part of their response beyond the
+        quasi-static term (docs/theory.md section 12.8). None for a model from modal data.
+        """
+        return self._unmodelled[0]
+
+    def unmodelled_response(self, quantity: str, t: object) -> np.ndarray:
+        """What the modes above ``N`` add to ``quantity`` beyond their quasi-static share.
+
+        ``quantity``: ``"root_moment"`` [N m] or ``"tip_deflection"`` [m]; ``t`` of any
+        shape. :meth:`root_moment` and :meth:`tip_deflection` include it; so do the
+        exported samples (:mod:`hubbeam.export`). Zeros for a model from modal data.
+        """
+        from .unmodelled import _quantity
+
+        q = _quantity(quantity)
+        tt = val.finite_times("t", t)
+        share, smooth = self._unmodelled
+        if share is None:
+            return np.zeros(tt.shape)
+        flat = tt.ravel()
+        out = np.empty(flat.size)
+        for a in range(0, flat.size, _OUTPUT_CHUNK):
+            part = flat[a : a + _OUTPUT_CHUNK]
+            out[a : a + part.size] = share(q, part, smooth(part))
+        return out.reshape(tt.shape)
+
+    def truncation_bound(self, quantity: str) -> float:
+        """What :meth:`root_moment` or :meth:`tip_deflection` still misses [N m or m].
+
+        The leading-order estimate of :meth:`hubbeam.unmodelled.UnmodelledShare.bound`:
+        the transients of the modes left out and the next terms of the asymptotic series
+        (docs/theory.md section 12.8). ``nan`` for a model from modal data.
+        """
+        share = self.unmodelled
+        if share is None:
+            return float("nan")
+        return share.bound(quantity)
 
     @property
     def _zeta(self):
@@ -346,11 +409,14 @@ def _in_chunks(plan, quantity: str, t: object) -> np.ndarray:
 
     tt = val.finite_times("t", t)
     flat = tt.ravel()
-    if flat.size <= _OUTPUT_CHUNK:
-        return physical(plan, quantity, tt)
+    extra = quantity in ("root_moment", "tip_deflection") and plan.unmodelled is not None
     out = np.empty(flat.size)
     for a in range(0, flat.size, _OUTPUT_CHUNK):
-        out[a : a + _OUTPUT_CHUNK] = physical(plan, quantity, flat[a : a + _OUTPUT_CHUNK])
+        part = flat[a : a + _OUTPUT_CHUNK]
+        out[a : a + part.size] = physical(plan, quantity, part)
+        if extra:  # the dynamic share of the modes above N (docs/theory.md section 12.8)
+            share, smooth = plan._unmodelled
+            out[a : a + part.size] += share(quantity, part, smooth(part))
     return out.reshape(tt.shape)
 
 
