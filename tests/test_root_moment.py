@@ -80,6 +80,54 @@ def test_root_moment_and_tip_against_converged_reference(truth, n):
     assert 1 - TIP_LIMIT <= man.peak_tip_deflection / tip_scale <= 1 + 1e-5
 
 
+@pytest.mark.parametrize("n", [1, 2])
+def test_optimal_plan(truth, n):
+    """The CLI's default family (smooth=2, near bang-bang): no jumps of v or v', but it
+    varies as fast as the low unmodelled modes ring (the quasi-static share alone is 2.3%
+    off at N = 1): those modes get their exact response."""
+    from hubbeam.optimal import Optimal
+
+    m = HubBeam(lab_arm(), n)
+    x1 = np.zeros(m.n_states)
+    x1[0] = math.pi / 2
+    man = steer(m, np.zeros(m.n_states), x1, 0.0, 2.0, trajectory=Optimal())
+    ref, ref_tip = _reference(truth, man)
+    err, tip, scale, _ = _errors(man, ref, ref_tip)
+    quasi = np.max(np.abs(m.root_moment(man.state(T), man.control(T)) - ref)) / scale
+    assert err <= MOMENT_LIMIT
+    assert tip <= TIP_LIMIT
+    assert quasi > 1e-3 and err < quasi / 1000
+    assert man.unmodelled.block is not None
+    assert err * scale <= man.truncation_bound("root_moment") + 5e-8 * scale
+
+
+def test_exact_block_against_the_simulator():
+    """The exact response of a block of modes (spectral panels) against the simulator, on
+    and after the plan, undamped and damped."""
+    from hubbeam.unmodelled import exact_block
+
+    beam = lab_arm()
+    _, man = _slew(beam, 1)
+    modes = beam.modes(8)
+    w, b = modes.frequencies[1:], modes.coupling[1:]
+    g = beam.EI * modes.root_curvature[1:]
+    times = np.linspace(0.0, 2.5, 1251)
+    for zeta in (0.0, 0.03):
+        blk = exact_block(man.control, 0.0, 2.0, w, b, np.full(w.size, zeta), {"m": g}, 6.0)
+        block_model = HubBeam.from_modal(w, b, damping=zeta)
+        ts = simulate(
+            block_model,
+            man.control,
+            np.zeros(block_model.n_states),
+            (0.0, 2.5),
+            times,
+            breakpoints=[2.0],
+        )
+        q = ts.x[2::2] / w[:, None]
+        ref = g @ (q - np.outer(b / w**2, man.control(times)))
+        assert np.max(np.abs(blk("m", times) - ref)) <= 1e-12 * np.max(np.abs(ref))
+
+
 def test_reference_is_converged(truth):
     """The 200-mode reference against a 100-mode one, at N = 1 (the largest jumps)."""
     _, man = _slew(lab_arm(), 1)

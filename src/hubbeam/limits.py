@@ -106,7 +106,9 @@ def fastest_slew(
     angle : float
         Slew angle [rad], nonzero.
     max_torque, max_root_moment, max_tip_deflection : float, optional
-        Limits on ``max |tau|`` [N m], ``max |EI w_xx(0)|`` [N m] and ``max |w(l)|`` [m].
+        Limits on ``max |tau|`` [N m], ``max |EI w_xx(0)|`` [N m] and ``max |w(l)|`` [m]
+        (the plan's peaks, with the quasi-static and the dynamic share of the unmodelled
+        modes: docs/theory.md sections 12.6 and 12.8).
     max_acceleration : float, optional
         Limit on the hub acceleration ``max |v|`` [rad/s^2]. At least one limit is needed.
     duration_tol : float, optional

@@ -404,7 +404,8 @@ class HubBeam:
         static tip deflection ``S_w`` of :attr:`Beam.tip_deflection_static`. What remains is
         the dynamic part of the unmodelled modes, about
         ``-sum_{j>N} b_j u_j(l) (v'' + 2 zeta_j omega_j v') / omega_j^4``
-        (see :meth:`truncation_bound`).
+        (see :meth:`truncation_bound`), and the free vibration that jumps of ``v`` set off;
+        plans add both (``Maneuver.tip_deflection``, docs/theory.md section 12.8).
         """
         modes = self._need_beam("tip_deflection")
         _, _, q, _ = self.physical(x)
@@ -423,7 +424,9 @@ class HubBeam:
         curvature ``S_M`` of :attr:`Beam.root_moment_static`. The remaining truncation error
         is the dynamic part of the unmodelled modes,
         ``-EI sum_{j>N} b_j u_j''(0) (v'' + 2 zeta_j omega_j v') / omega_j^4`` to leading order
-        (:meth:`truncation_bound`). Plans pass ``v`` (``Maneuver.root_moment``).
+        (:meth:`truncation_bound`). Plans pass ``v`` (``Maneuver.root_moment``) and add the
+        dynamic share of those modes, which a jump of ``v`` at a plan's ends sets ringing
+        (docs/theory.md section 12.8, :mod:`hubbeam.unmodelled`).
         """
         modes = self._need_beam("root_moment")
         _, _, q, _ = self.physical(x)

@@ -14,12 +14,14 @@ unmodelled modes ringing, and no quasi-static term holds that. This module adds 
   with ``s = t - t_k``, ``w_j = omega_j sqrt(1 - zeta_j^2)`` and ``dQ_j``, ``dQ_j'`` the
   jumps of the mode's particular (slowly varying) response
   ``Q_j = b_j sum_i e_i v^(i) / omega_j^(i+2)``;
-- the smooth part of ``Q_j`` beyond the quasi-static term: ``sum_{j>N} g_j b_j
-  (e_1 v'/omega_j^3 + e_2 v''/omega_j^4)``, ``e_1 = -2 zeta_j``, ``e_2 = 4 zeta_j^2 - 1``.
+- the smooth part of ``Q_j`` beyond the quasi-static term, ``sum_{j>N} g_j b_j
+  sum_{i=1..4} e_i v^(i) / omega_j^(i+2)`` (``e_1 = -2 zeta_j``, ``e_2 = 4 zeta_j^2 - 1``);
+- for the modes this series does not reach (a plan that varies as fast as they ring, such
+  as a near bang-bang optimal plan), their exact response to ``v`` (:func:`exact_block`).
 
 Each is weighted by ``g_j = EI u_j''(0)`` (root moment) or ``u_j(l)`` (tip deflection). The
 number of modes ``M`` is chosen per plan from the size of the jumps, so that the modes left
-out contribute less than ``rtol`` of the output's static scale; :meth:`UnmodelledShare.bound`
+out contribute less than ``RTOL`` of the output's static scale; :meth:`UnmodelledShare.bound`
 states what is left.
 
 The modes above ``N`` are taken at rest before the plan starts (a vibrating start describes
@@ -30,6 +32,7 @@ ratio given for the modes beyond it).
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -37,7 +40,15 @@ import numpy as np
 
 from . import _validate as val
 
-__all__ = ["Jump", "UnmodelledShare", "series_derivatives", "unmodelled_share"]
+__all__ = [
+    "ExactBlock",
+    "Jump",
+    "UnmodelledShare",
+    "exact_block",
+    "series_derivatives",
+    "series_share",
+    "unmodelled_share",
+]
 
 #: Quantities this module corrects.
 QUANTITIES = ("root_moment", "tip_deflection")
@@ -94,9 +105,9 @@ class UnmodelledShare:
     jumps : tuple of Jump
         The plan's jumps.
     smooth : dict
-        ``quantity -> (k1, k2)``: the output gains ``k1 v' + k2 v''`` (the smooth part of
-        the unmodelled modes' response beyond the quasi-static term, modes up to
-        :data:`MAX_MODES`).
+        ``quantity -> (k_1, ..., k_4)``: the output gains ``sum_i k_i v^(i)`` (the smooth
+        part of the unmodelled modes' response beyond the quasi-static term, modes up to
+        :data:`MAX_MODES`; 0 where too small to matter).
     left : dict
         ``quantity -> bound`` of what is still missing [N m or m] (:meth:`bound`).
     """
@@ -111,6 +122,7 @@ class UnmodelledShare:
     _cos: dict = field(repr=False)  # quantity -> (J, K) amplitudes of cos
     _sin: dict = field(repr=False)  # quantity -> (J, K) amplitudes of sin
     _split: int = 0  # modes [0, split) summed in float64, the rest in float32
+    block: object = None  # ExactBlock of the modes the series does not reach, or None
 
     def transient(self, quantity: str, t: object) -> np.ndarray:
         """The free vibration the jumps set off, at times of any shape [N m or m]."""
@@ -158,6 +170,8 @@ class UnmodelledShare:
         """The transients plus, with ``derivatives`` (rows ``v', v'', ..., v^(S)``,
         ``S <= SMOOTH_ORDERS``, at the times ``t``), the smooth part ``sum_i k_i v^(i)``."""
         out = self.transient(quantity, t)
+        if self.block is not None:
+            out = out + self.block(_quantity(quantity), t).reshape(out.shape)
         if derivatives is None or np.size(derivatives) == 0:
             return out
         d = np.asarray(derivatives, dtype=float).reshape(-1, out.size)
@@ -170,11 +184,11 @@ class UnmodelledShare:
     def bound(self, quantity: str) -> float:
         """What the corrected output still misses [N m or m], to leading order.
 
-        The transients of the modes ``j > M`` (the sum of their amplitudes) plus the next
-        smooth terms, ``sum_{j>N} |g_j b_j| (|e_3| |v'''| / omega_j^5 + |e_4| |v''''| /
-        omega_j^6)``, and the transients' own truncation (the jumps of ``v^(4)``,
-        ``v^(5)``), bounded with the plan's derivative bounds given to
-        :func:`unmodelled_share`.
+        The transients of the modes ``j > M`` (the sum of their amplitudes), the next smooth
+        terms ``sum_j |g_j b_j| |e_i| max|v^(i)| / omega_j^(i+2)`` (``i = 5, 6``), the
+        transients of the jumps of ``v^(6)``, ``v^(7)`` and the smooth terms too small to be
+        evaluated, bounded with the plan's derivative bounds given to
+        :func:`unmodelled_share` (docs/theory.md section 12.8).
         """
         return float(self.left[_quantity(quantity)])
 
@@ -216,6 +230,8 @@ def unmodelled_share(
     smooth_peaks: tuple[float, ...] | None = None,
     rtol: float = RTOL,
     max_modes: int = MAX_MODES,
+    start: int | None = None,
+    block: ExactBlock | None = None,
 ) -> UnmodelledShare | None:
     """The dynamic share of the modes above ``N`` for a plan with these jumps.
 
@@ -242,10 +258,15 @@ def unmodelled_share(
         output's static scale ``|S| v_peak``.
     max_modes : int, optional
         At most this many modes in all.
+    start : int, optional
+        The series covers the modes ``start < j <= max_modes`` (default ``N``); the modes
+        ``N < j <= start`` are then those of ``block``, their exact response.
+    block : ExactBlock, optional
+        Added to the output (:func:`exact_block`).
     """
     if model.beam is None:
         return None
-    n = model.n_modes
+    n = model.n_modes if start is None else int(start)
     total = max(val.count("max_modes", max_modes), n + 1)
     big = _extra_modes(model, total)
     sl = slice(n, total)
@@ -320,7 +341,7 @@ def unmodelled_share(
         )
         left[q] = dropped + rest + float(np.sum(nxt)) + 2.0 * len(jumps) * float(np.sum(njump))
     return UnmodelledShare(
-        n_modes=n,
+        n_modes=model.n_modes,
         modes_used=n + keep,
         jumps=tuple(jumps),
         smooth=smooth,
@@ -330,6 +351,7 @@ def unmodelled_share(
         _cos=cos_amp,
         _sin=sin_amp,
         _split=min(split, keep),
+        block=block,
     )
 
 
@@ -375,43 +397,116 @@ def series_share(model, series, v_peak: float | None = None, *, rtol: float = RT
     """:func:`unmodelled_share` of a plan whose control is one ModalSeries on ``[t0, t1]``.
 
     The plan's ``v`` is the series inside ``[t0, t1]`` and 0 outside, so it jumps at
-    ``t0`` (by ``v^(i)(t0)``) and at ``t1`` (by ``-v^(i)(t1)``). Returns
+    ``t0`` (by ``v^(i)(t0)``) and at ``t1`` (by ``-v^(i)(t1)``). The modes for which the
+    asymptotic series would leave more than ``rtol / 10`` of the scale (a plan that varies
+    as fast as they ring, such as a near bang-bang optimal plan) get their exact response
+    instead (:func:`exact_block`); the series covers the rest. Returns
     ``(share, derivatives)``: the share (None for a model without mode shapes) and the
-    ModalSeries of ``v', ..., v^(SMOOTH_ORDERS)`` for its smooth part.
+    evaluator of ``v', ..., v^(SMOOTH_ORDERS)`` for its smooth part.
     """
     if model.beam is None:
         return None, None
+    n = model.n_modes
     top = max(JUMP_ORDERS + 1, SMOOTH_ORDERS + 2)
     d = series_derivatives(series, top)
     t0, t1 = series.t0, series.t1
     ends = np.array([t0, t1])
     v = series(ends)[0]
-    dv = d(ends)  # (top, 2)
-    at = np.vstack([v[None, :], dv])  # orders 0..top at t0, t1
+    at = np.vstack([v[None, :], d(ends)])  # orders 0..top at t0, t1
+    grid = np.linspace(t0, t1, 4001)
+    vals = np.abs(np.vstack([series(grid)[:1], d(grid)]))
+    if v_peak is None:
+        v_peak = float(np.max(vals[0]))
+    # bounds of |v^(i)| along the plan (the grid's largest value with a margin, the ends)
+    peaks_all = np.maximum(1.25 * np.max(vals, axis=1), np.max(np.abs(at), axis=1))
+    jump_all = np.max(np.abs(at), axis=1)
+    # which modes the series reaches: its first omitted terms, per mode
+    total = max(MAX_MODES, n + 1)
+    big = _extra_modes(model, total)
+    w = big.frequencies[n:]
+    zeta = _extra_damping(model, total)[n:]
+    e = _series_coefficients(zeta, top)
+    bj = big.coupling[n:]
+    s1, s2, j1, j2 = SMOOTH_ORDERS + 1, SMOOTH_ORDERS + 2, JUMP_ORDERS, JUMP_ORDERS + 1
+    with np.errstate(over="ignore"):
+        terms = (
+            np.abs(e[s1]) * peaks_all[s1] / w ** (s1 + 2)
+            + np.abs(e[s2]) * peaks_all[s2] / w ** (s2 + 2)
+            + 4.0
+            * (np.abs(e[j1]) / w ** (j1 + 2) + np.abs(e[j1 - 1]) / w ** (j1 + 1))
+            * jump_all[j1]
+            + 4.0
+            * (np.abs(e[j2]) / w ** (j2 + 2) + np.abs(e[j2 - 1]) / w ** (j2 + 1))
+            * jump_all[j2]
+        )
+    gains = _gains(model, big, n, total)
+    scales = _scales(model, v_peak)
+    reach = 0
+    for q, g in gains.items():
+        est = np.abs(g * bj) * terms
+        tail = np.concatenate([np.cumsum(est[::-1])[::-1], [0.0]])
+        reach = max(reach, int(np.argmax(tail <= 0.1 * rtol * scales[q])))
+    span = t1 - t0
+    limit = int(np.searchsorted(w, MAX_PANELS * math.pi / span))  # the block's cost
+    reach = min(reach, limit)
+    block = None
+    if reach > 0:
+        rate = max(
+            float(
+                np.max(
+                    (peaks_all[1:] / max(peaks_all[0], 1e-300)) ** (1.0 / np.arange(1, top + 1))
+                )
+            ),
+            2.0 * series.rigid.shape[0] / span,
+        )
+        block = exact_block(
+            lambda t: series(t)[0],
+            t0,
+            t1,
+            w[:reach],
+            bj[:reach],
+            zeta[:reach],
+            {q: g[:reach] for q, g in gains.items()},
+            rate,
+        )
+    start = n + reach
     jumps = (
         Jump(float(t0), tuple(float(x) for x in at[:JUMP_ORDERS, 0])),
         Jump(float(t1), tuple(float(-x) for x in at[:JUMP_ORDERS, 1])),
     )
-    grid = np.linspace(t0, t1, 4001)
-    vals = np.abs(d(grid))
-    if v_peak is None:
-        v_peak = float(np.max(np.abs(series(grid)[0])))
-    s1, s2 = SMOOTH_ORDERS + 1, SMOOTH_ORDERS + 2
-    peaks = (
-        1.25 * float(np.max(vals[s1 - 1])),
-        1.25 * float(np.max(vals[s2 - 1])),
-        float(np.max(np.abs(at[JUMP_ORDERS]))),
-        float(np.max(np.abs(at[JUMP_ORDERS + 1]))),
-    )
-    smooth_peaks = tuple(1.25 * float(np.max(vals[i])) for i in range(SMOOTH_ORDERS))
+    peaks = (peaks_all[s1], peaks_all[s2], jump_all[j1], jump_all[j2])
+    smooth_peaks = tuple(float(x) for x in peaks_all[1 : SMOOTH_ORDERS + 1])
     share = unmodelled_share(
-        model, jumps, v_peak, derivative_peaks=peaks, smooth_peaks=smooth_peaks, rtol=rtol
+        model,
+        jumps,
+        v_peak,
+        derivative_peaks=peaks,
+        smooth_peaks=smooth_peaks,
+        rtol=rtol,
+        start=start,
+        block=block,
     )
     orders = max(
         (i + 1 for q in QUANTITIES for i, k in enumerate(share.smooth[q]) if k), default=0
     )
     smooth = ModalSeriesColumns(series_derivatives(series, orders) if orders else None, orders)
     return share, smooth
+
+
+def _gains(model, big, n: int, total: int) -> dict:
+    sl = slice(n, total)
+    return {
+        "root_moment": model.beam.EI * big.root_curvature[sl],
+        "tip_deflection": big.tip[sl],
+    }
+
+
+def _scales(model, v_peak: float) -> dict:
+    """The static scale of each output, ``|S| max|v|``."""
+    return {
+        "root_moment": abs(model.beam.EI * model.beam.root_moment_static) * abs(v_peak),
+        "tip_deflection": abs(model.beam.tip_deflection_static) * abs(v_peak),
+    }
 
 
 @dataclass(frozen=True)
@@ -430,3 +525,131 @@ class ModalSeriesColumns:
         if np.any(inside):
             out[:, inside] = self.series(flat[inside])[: self.count]
         return out
+
+
+# -- the exact response of the modes the asymptotic series does not reach -------------------
+
+#: Chebyshev-Lobatto nodes per panel of the exact block.
+_NODES = 24
+#: Most panels the exact block may use (its cost grows with its fastest frequency).
+MAX_PANELS = 200_000
+
+
+@lru_cache(maxsize=2)
+def _panel_matrices(n: int):
+    """Lobatto nodes on [-1, 1], values -> Chebyshev coefficients, and cumulative integral."""
+    from numpy.polynomial import chebyshev as C
+
+    x = -np.cos(np.pi * np.arange(n) / (n - 1))
+    vand = C.chebvander(x, n - 1)
+    inv = np.linalg.inv(vand)
+    integ = np.empty((n, n))
+    for i in range(n):
+        unit = np.zeros(n)
+        unit[i] = 1.0
+        integ[:, i] = C.chebval(x, C.chebint(unit, lbnd=-1.0))
+    return x, inv, integ @ inv
+
+
+@dataclass(frozen=True, eq=False)
+class ExactBlock:
+    """The response of the modes ``first < j <= last`` to the plan's ``v``, beyond their
+    quasi-static share, exact to the interpolation (docs/theory.md section 12.8).
+
+    On ``[t0, t1]`` a piecewise Chebyshev interpolant (``panels`` panels, 24 Lobatto nodes
+    each) of ``sum_j g_j (q_j - b_j v / omega_j^2)``; after ``t1`` the free vibration of
+    those modes from their state at ``t1``.
+    """
+
+    first: int
+    last: int
+    t0: float
+    t1: float
+    panels: int
+    _coef: dict = field(repr=False)
+    _lam: np.ndarray = field(repr=False)
+    _z1: np.ndarray = field(repr=False)
+    _gain: dict = field(repr=False)
+
+    def __call__(self, quantity: str, t: np.ndarray) -> np.ndarray:
+        flat = np.asarray(t, dtype=float).ravel()
+        out = np.zeros(flat.size)
+        inside = (flat >= self.t0) & (flat <= self.t1)
+        h = (self.t1 - self.t0) / self.panels
+        coef = self._coef[quantity]
+        idx = np.flatnonzero(inside)
+        for a in range(0, idx.size, 8 * _CHUNK):
+            sel = idx[a : a + 8 * _CHUNK]
+            s = (flat[sel] - self.t0) / h
+            p = np.minimum(np.floor(s).astype(int), self.panels - 1)
+            x = np.clip(2.0 * (s - p) - 1.0, -1.0, 1.0)
+            c = coef[p]  # (points, n)
+            b1 = np.zeros(sel.size)
+            b2 = np.zeros(sel.size)
+            x2 = 2.0 * x
+            for i in range(c.shape[1] - 1, 0, -1):
+                b1, b2 = c[:, i] + x2 * b1 - b2, b1
+            out[sel] = c[:, 0] + x * b1 - b2
+        late = np.flatnonzero(flat > self.t1)
+        gain = self._gain[quantity]
+        for a in range(0, late.size, _CHUNK):
+            sel = late[a : a + _CHUNK]
+            z = self._z1[:, None] * np.exp(np.outer(self._lam, flat[sel] - self.t1))
+            out[sel] = gain @ z.imag
+        return out
+
+
+def exact_block(control, t0: float, t1: float, omega, b, zeta, gains: dict, rate: float):
+    """Build the :class:`ExactBlock` of the modes given (``omega``, ``b``, ``zeta``, and the
+    output weights ``gains[quantity]``) for the control ``v = control(t)`` on ``[t0, t1]``.
+
+    Each mode in first-order form: ``z = q' - conj(lambda) q``, ``z' = lambda z + b v``,
+    ``q = Im z / Im lambda``, from rest at ``t0``. On a panel ``[a, a + h]``,
+    ``z(a + s) = e^{lambda s} (z(a) + b int_0^s e^{-lambda r} v(a + r) dr)``; the integrand
+    is interpolated at 24 Chebyshev-Lobatto nodes and integrated spectrally, with
+    ``|lambda| h`` and ``rate h`` at most pi (``rate``: how fast ``v`` itself varies).
+    """
+    w = np.asarray(omega, dtype=float)
+    z_ = np.asarray(zeta, dtype=float)
+    lam = -z_ * w + 1j * w * np.sqrt(1.0 - z_ * z_)
+    span = t1 - t0
+    fastest = max(float(np.max(w)), float(rate))
+    panels = int(min(max(4, math.ceil(span * fastest / math.pi)), MAX_PANELS))
+    h = span / panels
+    x, inv, integ = _panel_matrices(_NODES)
+    s = 0.5 * h * (x + 1.0)  # offsets of the nodes in a panel
+    decay = np.exp(-np.outer(lam, s))  # (K, n): e^{-lambda s}
+    grow = np.exp(np.outer(lam, s))
+    step = np.exp(lam * h)
+    qs = {q: np.empty((panels, _NODES)) for q in gains}
+    static = {q: np.sum(g * b / w**2) for q, g in gains.items()}
+    weight = {q: g / lam.imag for q, g in gains.items()}
+    z = np.zeros(w.size, dtype=complex)
+    chunk = max(1, 4096 // max(1, w.size))
+    for a in range(0, panels, chunk):
+        pc = min(chunk, panels - a)
+        starts = t0 + h * np.arange(a, a + pc)
+        tn = np.minimum(starts[:, None] + s[None, :], t1)  # (pc, n)
+        vn = np.asarray(control(tn.ravel()), dtype=float).reshape(pc, _NODES)
+        # U[k, p, i] = int_0^{s_i} e^{-lambda_k r} v(a_p + r) dr
+        u = decay[:, None, :] * vn[None, :, :]
+        U = (0.5 * h) * np.einsum("kpj,ij->kpi", u, integ)
+        zn = np.empty((w.size, pc, _NODES), dtype=complex)
+        for p in range(pc):
+            base = z[:, None] + b[:, None] * U[:, p, :]
+            zn[:, p, :] = grow * base
+            z = step * (z + b * U[:, p, -1])
+        for q in gains:
+            qs[q][a : a + pc] = np.einsum("k,kpi->pi", weight[q], zn.imag) - static[q] * vn
+    coef = {q: qs[q] @ inv.T for q in gains}
+    return ExactBlock(
+        first=0,
+        last=w.size,
+        t0=float(t0),
+        t1=float(t1),
+        panels=panels,
+        _coef=coef,
+        _lam=lam,
+        _z1=z,
+        _gain=weight,
+    )
