@@ -262,9 +262,12 @@ def test_physical_outputs_along_the_plan():
     t = np.linspace(0.0, 2.0, 201)
     x = m.state(t)
     np.testing.assert_allclose(m.torque(t), model.torque(m.control(t), x))
-    v = m.control(t)  # the mode-acceleration corrected outputs
-    np.testing.assert_allclose(m.tip_deflection(t), model.tip_deflection(x, v))
-    np.testing.assert_allclose(m.root_moment(t), model.root_moment(x, v))
+    v = m.control(t)  # the mode-acceleration corrected outputs and the dynamic share
+    tip = model.tip_deflection(x, v) + m.unmodelled_response("tip_deflection", t)
+    np.testing.assert_allclose(m.tip_deflection(t), tip)
+    np.testing.assert_allclose(
+        m.root_moment(t), model.root_moment(x, v) + (m.unmodelled_response("root_moment", t))
+    )
     # the hub rate at the end is zero and theta reaches the angle
     assert abs(x[0, -1] - 0.5) < 1e-9 and abs(x[1, -1]) < 1e-9
 
@@ -636,6 +639,8 @@ def test_physical_outputs_in_chunks_match_one_call(monkeypatch):
     m = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)
     t = np.linspace(-0.1, 2.1, 3 * 101).reshape(3, 101)
     whole = {q: plan_module.physical(m, q, t) for q in ("torque", "tip_deflection", "root_moment")}
+    for q in ("tip_deflection", "root_moment"):  # and the dynamic share (theory.md 12.8)
+        whole[q] = whole[q] + m.unmodelled_response(q, t)
     monkeypatch.setattr(steer_module, "_OUTPUT_CHUNK", 37)
     for q, ref in whole.items():
         got = getattr(m, q)(t)

@@ -247,7 +247,7 @@ class Maneuver(PhysicalOutputs):
 
         if getattr(self.model, "beam", None) is None:
             return None, None
-        return series_share(self.model, self._control, self.peak_control)
+        return series_share(self.model, self._control)
 
     @property
     def unmodelled(self):

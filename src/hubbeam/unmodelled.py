@@ -450,15 +450,16 @@ def series_share(model, series, v_peak: float | None = None, *, rtol: float = RT
     limit = int(np.searchsorted(w, MAX_PANELS * math.pi / span))  # the block's cost
     reach = min(reach, limit)
     block = None
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        ratios = (peaks_all[1:] / peaks_all[0]) ** (1.0 / np.arange(1, top + 1))
+    rate = max(
+        float(np.max(ratios)) if peaks_all[0] > 0 else 0.0, 2.0 * series.rigid.shape[0] / span
+    )
+    if not rate * span <= MAX_PANELS * math.pi:  # v too fast to resolve: the bound says so
+        reach = 0
+    while reach > 0 and reach * _block_panels(span, max(w[reach - 1], rate)) > MAX_BLOCK_WORK:
+        reach = int(0.8 * reach)  # the block's cost is bounded; the bound counts the rest
     if reach > 0:
-        rate = max(
-            float(
-                np.max(
-                    (peaks_all[1:] / max(peaks_all[0], 1e-300)) ** (1.0 / np.arange(1, top + 1))
-                )
-            ),
-            2.0 * series.rigid.shape[0] / span,
-        )
         block = exact_block(
             lambda t: series(t)[0],
             t0,
@@ -533,6 +534,15 @@ class ModalSeriesColumns:
 _NODES = 24
 #: Most panels the exact block may use (its cost grows with its fastest frequency).
 MAX_PANELS = 200_000
+
+
+#: Most (modes x panels) of the exact block (about a second of work).
+MAX_BLOCK_WORK = 2_000_000
+
+
+def _block_panels(span: float, fastest: float) -> int:
+    """Panels of the exact block: ``fastest * h <= pi``, at least 4."""
+    return int(min(max(4, math.ceil(span * fastest / math.pi)), MAX_PANELS))
 
 
 @lru_cache(maxsize=2)
@@ -613,8 +623,7 @@ def exact_block(control, t0: float, t1: float, omega, b, zeta, gains: dict, rate
     z_ = np.asarray(zeta, dtype=float)
     lam = -z_ * w + 1j * w * np.sqrt(1.0 - z_ * z_)
     span = t1 - t0
-    fastest = max(float(np.max(w)), float(rate))
-    panels = int(min(max(4, math.ceil(span * fastest / math.pi)), MAX_PANELS))
+    panels = _block_panels(span, max(float(np.max(w)), float(rate)))
     h = span / panels
     x, inv, integ = _panel_matrices(_NODES)
     s = 0.5 * h * (x + 1.0)  # offsets of the nodes in a panel
