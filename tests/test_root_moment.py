@@ -5,8 +5,8 @@ Reference: the plan's control simulated on a truth model of the same beam with m
 modes (the independent simulator), its root moment and tip deflection taken with the truth's
 own quasi-static correction (``HubBeam.root_moment(x, v)``, which does not use the dynamic
 share under test). What the truth itself leaves out is the dynamic share of its modes above
-200 (measured: 200 and 400 modes agree to 5e-9 of the peak, docs/theory.md section 12.8);
-:func:`test_reference_is_converged` checks 100 against 200 modes here.
+200 (measured: 200 and 400 modes agree to 9.4e-9 of the peak at N = 1, docs/theory.md
+section 12.8); :func:`test_reference_is_converged` checks 100 against 200 modes here.
 """
 
 from __future__ import annotations
