@@ -101,7 +101,8 @@ class UnmodelledShare:
     n_modes : int
         ``N``, the modes of the model (already in the state).
     modes_used : int
-        ``M``: the transients are summed over the modes ``N < j <= M``.
+        ``M``: the modes ``N < j <= M`` have a dynamic share (the exact block's modes first,
+        if any, then those of the transients); the smooth terms run to :data:`MAX_MODES`.
     jumps : tuple of Jump
         The plan's jumps.
     smooth : dict
