@@ -98,3 +98,99 @@ def test_bad_arguments_are_named(plan):
         Truth(stiffness=0)
     with pytest.raises(TypeError, match="truth"):
         track(plan, truth="60 modes")
+
+
+# -- the consistent nonlinear truth ---------------------------------------------------------
+# The nonlinear truth integrates all its modes with an explicit solver, so its cost grows
+# with its fastest mode: the tests use 6 to 12 modes (benchmarks/track_corners.py
+# --convergence: the lab arm's figures are converged to a few parts in 1e5 at 12-16 modes).
+
+
+def _small_slew(angle: float, counts: int) -> tuple[object, object]:
+    """The same small slew tracked on the linear and the nonlinear 5-mode truth."""
+    small = hb.rest_to_rest(hb.HubBeam(hb.lab_arm(), 4), angle, 2.0)
+    return tuple(
+        track(
+            small,
+            Truth(modes=5, nonlinear=nl),
+            counts=counts,
+            duration_after=0.5,
+            margins=False,
+        )
+        for nl in (False, True)
+    )
+
+
+def test_nonlinear_truth_is_the_linear_one_at_small_angles():
+    # Every term the consistent model adds to (2.1) (docs/theory.md 10.6) is cubic in the
+    # motion: theta'^2 E q in the beam equations, rho q.E q theta'' and 2 rho theta' q.E q' in
+    # the hub's. A rest-to-rest plan scales with its angle A (theta, theta', q and the torque
+    # all ~ A), so without feedback the nonlinear truth differs from the linear one by
+    # C A^3 + (integration error): halving A divides the difference by 8. At 90 deg the
+    # open-loop miss is 4e-5 rad (4e-5 m at the tip), so C ~ 1e-5 m/rad^3 and at A = 0.1 rad
+    # the difference is ~1e-8 m, 1e-7 of the tip's travel (0.1 m), far above the integration
+    # error (1e-10 relative).
+    lt = hb.lab_arm().length + hb.lab_arm().offset
+    counts = 2**18
+    lin_a, nl_a = _small_slew(0.1, counts)
+    lin_b, nl_b = _small_slew(0.05, counts)
+    open_a = float(np.max(np.abs(nl_a.open.tip_error - lin_a.open.tip_error)))
+    open_b = float(np.max(np.abs(nl_b.open.tip_error - lin_b.open.tip_error)))
+    assert 1e-10 <= open_a <= 1e-6 * 0.1 * lt
+    assert 8.0 / 1.25 <= open_a / open_b <= 8.0 * 1.25, (open_a, open_b)
+    # With feedback the loop is linear but for the encoder's rounding: a difference of 1e-8
+    # rad flips a reading now and then, which the loop answers like a one-count error, so the
+    # closed loops agree to about one count at the tip, (l + d) 2 pi / counts (2.5e-5 m).
+    closed = float(np.max(np.abs(nl_a.closed.tip_error - lin_a.closed.tip_error)))
+    assert closed <= lt * 2.0 * math.pi / counts, closed
+
+
+def test_nonlinear_truth_open_loop_is_what_simulate_nonlinear_gives(plan):
+    # the same torque samples, each held over its step, through
+    # hubbeam.nonlinear.simulate_nonlinear (its own right-hand side, state conversions and
+    # tolerances) one step at a time, against the loop's truth without feedback
+    from hubbeam.nonlinear import simulate_nonlinear
+
+    truth = Truth(modes=6, nonlinear=True)
+    r = track(plan, truth, rate=500, margins=False, duration_after=0.5)
+    true = truth_model(plan.model, truth)
+    th0, rt0, q0, qd0 = plan.model.physical(np.asarray(plan.x0, dtype=float))
+    q, qd = np.zeros(true.n_modes), np.zeros(true.n_modes)
+    q[:4], qd[:4] = q0, qd0
+    x = true.state(float(th0), float(rt0), q, qd)
+    t = r.open.t
+    for k in range(t.size - 1):
+        u = float(r.open.torque[k])
+        x = simulate_nonlinear(
+            true, lambda s, u=u: np.full(np.shape(s), u), x, (t[k], t[k + 1]), hub="torque"
+        )
+    assert abs(x[0] - plan.x1[0] - r.open.hub_error[-1]) <= 1e-10
+    assert abs(float(true.tip_deflection(x)) - r.open.tip_deflection[-1]) <= 1e-12
+    assert float(true.elastic_energy(x)) == pytest.approx(r.open.energy[-1], rel=1e-6)
+    # the leftover is the nonlinear model's: the linear truth's is 3e-23 J, a hub miss of 3e-13
+    assert r.open_loop_residual_energy > 1e-15 and abs(r.open.hub_error[-1]) > 1e-5
+
+
+def test_default_case_settles_on_the_nonlinear_truth(plan):
+    r = track(
+        plan,
+        Truth(modes=12, nonlinear=True),
+        rate=1000,
+        sensors=("encoder", "root_strain"),
+        counts=4096,
+        strain_noise=0.01,
+        thickness=0.004,
+        margins=False,
+    )
+    assert r.settled and r.settling_time <= 0.5
+    late = r.closed.t >= r.t1 + 0.5
+    assert np.all(np.abs(r.closed.tip_error[late]) <= 1e-3)
+    assert r.peak_tip_error_after <= 1e-3
+    # what the feedforward leaves on the nonlinear truth: the hub misses by 4e-5 rad
+    assert 1e-5 <= abs(r.open.hub_error[-1]) <= 1e-4
+
+
+def test_nonlinear_field_is_checked():
+    assert Truth().nonlinear is False
+    with pytest.raises(TypeError, match="nonlinear"):
+        Truth(nonlinear="yes")

@@ -16,8 +16,16 @@ around it:
 It is simulated on a **truth** (:class:`Truth`): the same beam with more modes, its
 stiffness scaled (``EI`` by ``stiffness``), a payload at the tip and modal damping where
 the beam supports them (``dataclasses.replace`` on the :class:`~hubbeam.Beam` when it has a
-``tip_mass`` field), integrated exactly between samples (:mod:`hubbeam.torquesim`). The same
-run is repeated without feedback (the feedforward alone) for comparison.
+``tip_mass`` field), integrated exactly between samples (:mod:`hubbeam.torquesim`). With
+``Truth(nonlinear=True)`` the truth is the consistent nonlinear torque-driven model instead
+(:mod:`hubbeam.nonlinear`, docs/theory.md section 10.6: centrifugal softening, geometric
+stiffening, Coriolis, with the tip body, the damping and the hub friction), integrated by
+scipy's DOP853 over each step with the step's torque held and its state carried from step to
+step; its tip deflection is ``w(l) = sum_j u_j(l) q_j``, as :mod:`hubbeam.nonlinear` reports
+it. The linear truth stays the default: it costs 0.2-0.3 s on 60 modes, the nonlinear one about
+2 s on 8 modes and 30 s on 24 (explicit steps of at most ``2 / omega_max``), and on the lab
+arm's slews the two differ by tens of micrometres at the tip (docs/drive.md). The same run is
+repeated without feedback (the feedforward alone) for comparison.
 
 The tip **error** is the tip's position error along its path, ``(l + d)(theta - theta_ref)
 + w(l) - w_ref(l)`` [m]; it has *settled* once it stays within ``+-band``. The report
@@ -73,12 +81,20 @@ class Truth:
         Tip mass [kg]; needs a :class:`~hubbeam.Beam` with a ``tip_mass`` field.
     damping : float
         Modal damping ratio of every mode.
+    nonlinear : bool
+        Simulate the consistent nonlinear model (:mod:`hubbeam.nonlinear`, torque-driven hub:
+        centrifugal softening, geometric stiffening, Coriolis, the tip body, damping and hub
+        friction) instead of the linear one (default False: see the module docstring for the
+        cost). Its ``modes`` are all nonlinear and integrated by scipy's DOP853 between
+        samples, so the cost grows with the fastest mode: 16 modes give the lab arm's figures
+        to a few parts in 1e5 (docs/drive.md), 60 take minutes.
     """
 
     modes: int = 60
     stiffness: float = 1.0
     payload: float = 0.0
     damping: float = 0.0
+    nonlinear: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "modes", val.count("modes", self.modes))
@@ -87,6 +103,9 @@ class Truth:
         object.__setattr__(self, "damping", val.nonnegative_float("damping", self.damping))
         if not self.damping < 1.0:
             raise ValueError(f"damping must be below 1, got {self.damping!r}")
+        if not isinstance(self.nonlinear, (bool, np.bool_)):
+            raise TypeError(f"nonlinear must be True or False, got {self.nonlinear!r}")
+        object.__setattr__(self, "nonlinear", bool(self.nonlinear))
 
 
 def truth_model(model: HubBeam, truth: Truth) -> HubBeam:
@@ -270,9 +289,11 @@ def track(
     sat = None if max_torque is None else val.positive_float("max_torque", max_torque)
     if truth is None:
         truth = Truth()
+    nonlinear = False
     if isinstance(truth, Truth):
         zeta = truth.damping
         true = truth_model(model, truth)
+        nonlinear = truth.nonlinear
     elif isinstance(truth, HubBeam):
         zeta, true = None, truth
         if true.beam is None or true.rigid_inertia is None:
@@ -331,7 +352,14 @@ def track(
         progress(0.3, "simulating the truth with feedback")
 
     # truth
-    phi_t, gam_t, _ = discretize(true, dt, damping=zeta)
+    if nonlinear:
+        advance = _nonlinear_stepper(true, dt, zeta, np.asarray(maneuver.x1, dtype=float))
+    else:
+        phi_t, gam_t, _ = discretize(true, dt, damping=zeta)
+
+        def advance(x: np.ndarray, u: float) -> np.ndarray:
+            return phi_t @ x + gam_t * u
+
     th0, rt0, q0, qd0 = model.physical(np.asarray(maneuver.x0, dtype=float))
     nm = model.n_modes
     q_t = np.zeros(true.n_modes)
@@ -344,12 +372,15 @@ def track(
     rng = np.random.default_rng(seed)
     noise_seq = rng.standard_normal(t.size) * sigma_strain
 
-    def run(feedback: bool) -> Run:
+    def run(feedback: bool, start: float, share: float) -> Run:
         x = xt0.copy()
         xh = np.asarray(maneuver.x0, dtype=float).copy()
         xs = np.empty((true.n_states, t.size))
         us = np.empty(t.size)
+        label = "simulating the nonlinear truth " + ("with" if feedback else "without")
         for k in range(t.size):
+            if nonlinear and progress is not None and k % 250 == 0:
+                progress(start + share * k / t.size, f"{label} feedback (t = {t[k]:.2f} s)")
             xs[:, k] = x
             u = u_ff[k]
             if feedback:
@@ -363,7 +394,8 @@ def track(
             if sat is not None:
                 u = min(max(u, -sat), sat)
             us[k] = u
-            x = phi_t @ x + gam_t * u
+            if k + 1 < t.size:
+                x = advance(x, u)
             if feedback:
                 xh = phi @ xh + gam[:, 0] * u
         theta = xs[0]
@@ -379,10 +411,10 @@ def track(
             energy=np.asarray(true.elastic_energy(xs)),
         )
 
-    closed = run(True)
+    closed = run(True, 0.3, 0.4)
     if progress is not None:
         progress(0.7, "simulating the truth without feedback")
-    opened = run(False)
+    opened = run(False, 0.7, 0.3)
     late = t >= t1 + window - 1e-12
 
     def figures(rn: Run) -> tuple[float, float, float]:
@@ -445,3 +477,80 @@ def _margins(phi, gam, c, k, l, dt, w_low) -> dict | None:
         "gain_crossover": float(wgc),
         "closed_loop_stable": bool(np.max(np.abs(closed.poles())) < 1.0),
     }
+
+
+#: Relative tolerance of the nonlinear truth's integration between samples (scipy's DOP853;
+#: the absolute tolerance is NONLINEAR_ATOL times the state's scale).
+NONLINEAR_RTOL = 1e-10
+NONLINEAR_ATOL = 1e-12
+
+
+def _nonlinear_stepper(
+    true: HubBeam, dt: float, zeta: float | None, target: np.ndarray
+) -> Callable[[np.ndarray, float], np.ndarray]:
+    """The step map of the consistent nonlinear torque-driven truth under a held torque.
+
+    ``advance(x, u)`` integrates the equations of docs/theory.md section 10.6 (through
+    :class:`hubbeam.nonlinear.NonlinearModel`'s ``hub_acceleration`` and
+    ``beam_acceleration``) over one step ``dt`` with the torque ``u`` held, from the
+    normalized state ``x`` (the paper's order) to the next; ``zeta`` (if not None) replaces
+    the modes' damping ratios. scipy's DOP853 at :data:`NONLINEAR_RTOL`, steps at most
+    ``2 / omega_max`` (as :func:`hubbeam.nonlinear.simulate_nonlinear`), each step starting
+    with the previous one's last step size.
+    """
+    from scipy.integrate import solve_ivp
+
+    from .nonlinear import NonlinearModel
+
+    nm = NonlinearModel.of(true)
+    n = nm.n
+    if zeta is not None:
+        nm = dataclasses.replace(nm, zeta=np.full(n, float(zeta)))
+    omega = nm.omega
+    max_step = 2.0 / float(np.max(omega))
+    scale = max(float(np.max(np.abs(target[1:]))), float(np.max(np.abs(target[:1]))), 1e-3)
+    atol = NONLINEAR_ATOL * scale
+    last = [min(dt, max_step)]
+
+    # the equations of NonlinearModel.hub_acceleration and .beam_acceleration, inlined
+    w2, damp, b, e, rho = omega**2, 2.0 * nm.zeta * omega, nm.b, nm.centrifugal, nm.rho
+    j_r = nm.inertia - rho * float(b @ b)
+    viscous, coulomb = nm.friction
+
+    def rhs(_t: float, y: np.ndarray, tau: float) -> np.ndarray:
+        rate, q, qd = y[1], y[2 : 2 + n], y[2 + n :]
+        net = tau - viscous * rate - (coulomb * math.copysign(1.0, rate) if rate else 0.0)
+        eq = e @ q
+        free = (rate * rate) * eq - damp * qd - w2 * q  # q'' without the hub acceleration
+        acc = (net - 2.0 * rho * rate * (eq @ qd) + rho * (b @ free)) / (j_r + rho * (q @ eq))
+        out = np.empty_like(y)
+        out[0], out[1] = rate, acc
+        out[2 : 2 + n] = qd
+        out[2 + n :] = free + b * acc
+        return out
+
+    def advance(x: np.ndarray, u: float) -> np.ndarray:
+        y0 = np.concatenate((x[:2], x[2::2] / omega, x[3::2]))
+        sol = solve_ivp(
+            rhs,
+            (0.0, dt),
+            y0,
+            method="DOP853",
+            rtol=NONLINEAR_RTOL,
+            atol=atol,
+            max_step=max_step,
+            first_step=last[0],
+            args=(float(u),),
+        )
+        if not sol.success:
+            raise RuntimeError(f"the nonlinear truth's integration failed: {sol.message}")
+        if sol.t.size > 1:
+            last[0] = min(float(np.max(np.diff(sol.t))), dt)
+        y = sol.y[:, -1]
+        out = np.empty_like(x)
+        out[:2] = y[:2]
+        out[2::2] = omega * y[2 : 2 + n]
+        out[3::2] = y[2 + n :]
+        return out
+
+    return advance
