@@ -126,6 +126,21 @@ def test_track_writes_report_and_figures(tmp_path, capsys):
     assert call(*args) == 2  # the directory exists
 
 
+def test_track_on_the_nonlinear_truth(tmp_path, capsys):
+    out = tmp_path / "nl"
+    args = ("track", "--nonlinear", "--truth-modes", "6", "--out", str(out))
+    assert call(*args) == 0
+    text = capsys.readouterr().out
+    assert "6-mode nonlinear truth" in text
+    doc = json.loads((out / "track.json").read_text())
+    assert doc["truth"]["nonlinear"] is True and doc["truth"]["modes"] == 6
+    assert doc["results"]["settled"] is True
+    # the feedforward alone on the nonlinear truth: the hub misses (4e-5 rad, 4e-5 m at the
+    # tip), where on the linear truth it leaves less than 1e-9 m
+    assert 1e-5 <= doc["results"]["open_loop_peak_tip_error_after"] <= 1e-4
+    assert call("track", "--nonlinear", "--linear-truth", "--out", str(tmp_path / "x")) == 2
+
+
 def _run(*args, cwd):
     env = {**os.environ, "MPLBACKEND": "Agg"}
     return subprocess.run(

@@ -719,8 +719,8 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
     if limits:
         from .limits import fastest_slew, rigid_lower_bound
 
-        torque = {"torque": limits["max_torque"]} if "max_torque" in limits else {}
-        _check_run_budget(model, max(rigid_lower_bound(model, angle, torque), 1e-3), args)
+        bounded = {k.removeprefix("max_"): v for k, v in limits.items()}
+        _check_run_budget(model, max(rigid_lower_bound(model, angle, bounded), 1e-3), args)
 
         label = f"searching the fastest slew within the limits ({args.modes} modes)"
         step = {"time_step": args.time_step} if args.time_step else {}
@@ -1220,12 +1220,32 @@ def _add_drive_commands(sub: Any) -> None:
     p.add_argument("--modes", type=_count, default=4, metavar="N", help="planned modes (4)")
     p.add_argument("--beam", metavar="FILE.toml", help="beam file (default: the lab arm)")
     p.add_argument("--rate", type=_positive, default=1000.0, metavar="HZ", help="loop rate (1000)")
-    p.add_argument("--truth-modes", type=_count, default=60, metavar="M", help="truth modes (60)")
+    p.add_argument(
+        "--truth-modes",
+        type=_count,
+        default=None,
+        metavar="M",
+        help="truth modes (60; 24 with --nonlinear, converged there, see docs/drive.md)",
+    )
     p.add_argument(
         "--stiffness", type=_positive, default=1.0, help="truth EI / planned EI (default 1)"
     )
     p.add_argument("--payload", type=_finite, default=0.0, metavar="KG", help="truth tip mass")
     p.add_argument("--damping", type=_finite, default=0.0, help="truth modal damping ratio")
+    nonlinear = p.add_mutually_exclusive_group()
+    nonlinear.add_argument(
+        "--nonlinear",
+        dest="nonlinear",
+        action="store_true",
+        help="the truth is the consistent nonlinear torque-driven model (slower)",
+    )
+    nonlinear.add_argument(
+        "--linear-truth",
+        dest="nonlinear",
+        action="store_false",
+        help="the truth is the linear torque-driven model (the default)",
+    )
+    p.set_defaults(nonlinear=False)
     p.add_argument("--counts", type=_count, default=4096, help="encoder counts per turn (4096)")
     p.add_argument(
         "--strain-noise",
@@ -1336,6 +1356,11 @@ def _export(args: argparse.Namespace, progress: Progress) -> int:
     return 0
 
 
+#: Modes of ``hubbeam track --nonlinear``'s truth unless ``--truth-modes`` is given (the lab
+#: arm's figures are converged there: benchmarks/track_corners.py --convergence).
+NONLINEAR_TRUTH_MODES = 24
+
+
 def _track(args: argparse.Namespace, progress: Progress) -> int:
     import json
 
@@ -1347,11 +1372,13 @@ def _track(args: argparse.Namespace, progress: Progress) -> int:
     out = _out_dir(args, beam, "-track")
     check_output_directory(out, args.force)
     sensors = tuple(s.strip() for s in args.sensors.split(",") if s.strip())
+    truth_modes = args.truth_modes or (NONLINEAR_TRUTH_MODES if args.nonlinear else 60)
     truth = Truth(
-        modes=args.truth_modes,
+        modes=truth_modes,
         stiffness=args.stiffness,
         payload=args.payload,
         damping=args.damping,
+        nonlinear=args.nonlinear,
     )
     model = HubBeam(beam, args.modes)
     _check_run_budget(
@@ -1386,6 +1413,7 @@ def _track(args: argparse.Namespace, progress: Progress) -> int:
             "stiffness": truth.stiffness,
             "payload": truth.payload,
             "damping": truth.damping,
+            "nonlinear": truth.nonlinear,
         },
         "results": {
             "band": r.band,
@@ -1406,7 +1434,8 @@ def _track(args: argparse.Namespace, progress: Progress) -> int:
         },
     }
     title = (
-        f"{beam.name}, {args.modes} modes planned, {truth.modes}-mode truth, "
+        f"{beam.name}, {args.modes} modes planned, {truth.modes}-mode "
+        f"{'nonlinear ' if truth.nonlinear else ''}truth, "
         f"EI x{truth.stiffness:g}"
     )
     with output_directory(out, force=args.force) as tmp:
@@ -1445,7 +1474,8 @@ def _track(args: argparse.Namespace, progress: Progress) -> int:
     m = r.margins
     lines = [
         f"{beam.name}: {args.angle:g} deg in {args.time:g} s, {args.modes} modes planned, "
-        f"tracked at {args.rate:g} Hz on a {truth.modes}-mode truth (EI "
+        f"tracked at {args.rate:g} Hz on a {truth.modes}-mode "
+        f"{'nonlinear' if truth.nonlinear else 'linear'} truth (EI "
         f"x{truth.stiffness:g}, payload {truth.payload:g} kg, damping {truth.damping:g})",
         f"  tip settles (+-{1e3 * r.band:g} mm)  {settle(r.settling_time)} with feedback; "
         f"{settle(r.open_loop_settling_time)} without",
