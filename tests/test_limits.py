@@ -183,3 +183,50 @@ def test_limits_needing_more_than_max_duration_are_refused_before_searching():
         fastest_slew(model, math.pi / 2, max_torque=1e-6, max_duration=100.0)
     with pytest.raises(ValueError, match="time_step"):
         fastest_slew(model, math.pi / 2, max_torque=2.0, time_step=1e5)
+
+
+def test_beam_limits_have_a_lower_bound_on_the_duration():
+    """``int (T - t) g dt = S angle`` for the root moment and the tip deflection of any
+    rest-to-rest plan (the identity behind rigid_lower_bound), checked by quadrature of the
+    plan's own outputs; hence ``max |g| >= 2 |S| angle / T^2``."""
+    import dataclasses
+    import math
+
+    from hubbeam import HubBeam, lab_arm, rest_to_rest
+    from hubbeam.limits import rigid_lower_bound
+    from hubbeam.numerics import gauss_legendre
+
+    for beam in (lab_arm(), dataclasses.replace(lab_arm(), tip_mass=0.05, damping=0.02)):
+        model = HubBeam(beam, 4)
+        angle = math.pi / 2
+        plan = rest_to_rest(model, angle, 2.0)
+        t, w = gauss_legendre(np.linspace(plan.t0, plan.t1, 401), 16)
+        t, w = t.ravel(), w.ravel()
+        weight = w * (plan.t1 - t)
+        s_m = beam.EI * beam.root_moment_static
+        s_w = beam.tip_deflection_static
+        assert weight @ plan.root_moment(t) == pytest.approx(s_m * angle, rel=1e-8)
+        assert weight @ plan.tip_deflection(t) == pytest.approx(s_w * angle, rel=1e-8)
+        for key, peak in (("root_moment", plan.peak_root_moment), ("tip", None)):
+            if key == "tip":
+                key, peak = "tip_deflection", plan.peak_tip_deflection
+            # the plan's own peak, as a limit, needs at least the bound: no more than 2 s
+            assert rigid_lower_bound(model, angle, {key: peak}) <= 2.0
+
+
+def test_a_root_moment_limit_beyond_max_duration_is_refused_before_searching():
+    import math
+
+    from hubbeam import HubBeam, fastest_slew, lab_arm
+    from hubbeam.limits import rigid_lower_bound
+
+    model = HubBeam(lab_arm(), 4)
+    bound = rigid_lower_bound(model, math.pi / 2, {"root_moment": 1e-7})
+    # |EI S_M| = rho (l^3/3 + d l^2/2) (docs/theory.md 12.6): T^2 >= 2 |EI S_M| angle / limit;
+    # the 4-mode sum S_N, used if smaller, is 0.1% below the beam's S_M
+    full = math.sqrt(2 * 0.54 * (1 / 3 + 0.04 / 2) * (math.pi / 2) / 1e-7)
+    assert 0.998 * full <= bound <= full
+    with pytest.raises(ValueError, match="at least 2447 s"):
+        fastest_slew(model, math.pi / 2, max_root_moment=1e-7, max_duration=2000.0)
+    with pytest.raises(ValueError, match="at least"):
+        fastest_slew(model, math.pi / 2, max_tip_deflection=1e-9, max_duration=2000.0)

@@ -51,7 +51,20 @@ def rigid_lower_bound(model: HubBeam, angle: float, limits: dict[str, float]) ->
     (``J_r`` the model's rigid inertia), obeys ``J phi'' = tau`` exactly and goes from rest
     to rest by ``angle``; with ``|tau| <= tau_max`` the bang-bang time
     ``2 sqrt(J |angle| / tau_max)`` is a lower bound. A limit ``|v| <= a`` on the hub itself
-    gives ``2 sqrt(|angle| / a)``. (No closed bound is used for the beam's own limits.)
+    gives ``2 sqrt(|angle| / a)``.
+
+    The beam's own limits have a bound too. For a rest-to-rest slew of duration ``T``, each
+    modal equation ``q_j'' + 2 zeta_j omega_j q_j' + omega_j^2 q_j = b_j v`` weighted by
+    ``T - t`` and integrated over the slew gives ``omega_j^2 int (T - t) q_j dt = b_j angle``
+    (the ``q_j''`` and ``q_j'`` terms integrate to end values, zero at rest, and ``int q_j dt
+    = 0`` from the equation integrated once, since ``int v dt = 0``), and ``int (T - t) v dt =
+    angle``. An output ``g = sum_j g_j q_j`` (with or without the mode-acceleration term ``v
+    (S - S_N)``) therefore has ``int (T - t) g dt = S angle`` exactly, ``S`` its static
+    response per unit hub acceleration (``S_N = sum_{j<=N} g_j b_j / omega_j^2``, or the
+    beam's ``S`` with the correction; docs/theory.md 12.6), while ``|int (T - t) g dt| <=
+    max |g| T^2 / 2``. So ``max |g| <= g_max`` needs ``T >= sqrt(2 |S| |angle| / g_max)``,
+    with the smaller ``|S|`` of the two: the root moment (``g_j = EI u_j''(0)``) and the tip
+    deflection (``g_j = u_j(l)``).
     """
     bound = 0.0
     if "acceleration" in limits:
@@ -59,26 +72,46 @@ def rigid_lower_bound(model: HubBeam, angle: float, limits: dict[str, float]) ->
     if "torque" in limits and model.rigid_inertia is not None:
         J = model.rigid_inertia + model.rho * float((model.b**2).sum())
         bound = max(bound, 2.0 * (J * abs(angle) / limits["torque"]) ** 0.5)
+    for quantity in ("root_moment", "tip_deflection"):
+        if quantity in limits:
+            static = _static_response(model, quantity)
+            if static > 0.0:
+                bound = max(bound, (2.0 * static * abs(angle) / limits[quantity]) ** 0.5)
     return bound
+
+
+def _static_response(model: HubBeam, quantity: str) -> float:
+    """The smaller ``|S|`` of :func:`rigid_lower_bound` (0 without mode shapes)."""
+    import numpy as np
+
+    modes = getattr(model, "modes", None)
+    if model.beam is None or modes is None:
+        return 0.0
+    g = modes.root_curvature if quantity == "root_moment" else modes.tip
+    s_n = float(np.sum(model.b * g / model.omega**2))
+    s_full = s_n + model.static_correction(quantity)
+    scale = model.beam.EI if quantity == "root_moment" else 1.0
+    return scale * min(abs(s_n), abs(s_full))
 
 
 def _refuse_unreachable(model, angle, limits, t_max, budget) -> None:
     """Refuse at once limits that no slew up to ``t_max`` (or within the budget) can meet."""
     bound = rigid_lower_bound(model, angle, limits)
-    names = ", ".join(
-        f"max_{k}={v:g}" for k, v in limits.items() if k in ("torque", "acceleration")
-    )
+    names = ", ".join(f"max_{k}={v:g}" for k, v in limits.items())
     if bound > t_max:
         raise ValueError(
-            f"no slew of {angle:g} rad within max_duration={t_max:g} s can meet {names}: even "
-            f"the rigid body needs {bound:.4g} s (bang-bang)"
+            f"no slew of {angle:g} rad within max_duration={t_max:g} s can meet {names}: any "
+            f"rest-to-rest slew needs at least {bound:.4g} s (the rigid body's bang-bang time "
+            "for a torque or acceleration limit; for a root moment or tip deflection limit, "
+            "the static response weighted over the slew, hubbeam.limits.rigid_lower_bound)"
         )
     if budget is not None and bound > 0.0:
         cost = predicted_plan_seconds(model.n_modes, float(model.omega.max()), bound)
         if cost > float(budget):
             raise ValueError(
-                f"{names}: the slew needs at least {bound:.4g} s (the rigid body's bang-bang "
-                f"time), which is predicted to take about {cost:.0f} s to plan and verify, more "
+                f"{names}: the slew needs at least {bound:.4g} s "
+                "(hubbeam.limits.rigid_lower_bound), which is predicted to take about "
+                f"{cost:.0f} s to plan and verify, more "
                 f"than budget={float(budget):g} s: raise the limit, or the budget "
                 "(budget=None, or hubbeam --max-seconds)"
             )
