@@ -230,3 +230,19 @@ def test_a_root_moment_limit_beyond_max_duration_is_refused_before_searching():
         fastest_slew(model, math.pi / 2, max_root_moment=1e-7, max_duration=2000.0)
     with pytest.raises(ValueError, match="at least"):
         fastest_slew(model, math.pi / 2, max_tip_deflection=1e-9, max_duration=2000.0)
+
+
+def test_quasi_static_search_lands_within_tolerance():
+    """A root moment limit met only by a slow (quasi-static) slew: the answer meets it and a
+    slew shorter by the tolerance does not (the prediction from duration^-2 scaling only
+    places the last two plans)."""
+    import math
+
+    model = HubBeam(lab_arm(), 2)
+    quick = rest_to_rest(model, math.pi / 2, 2.0)
+    limit = quick.peak_root_moment * (2.0 / 40.0) ** 2  # about a 40 s slew
+    m = fastest_slew(model, math.pi / 2, max_root_moment=limit, duration_tol=1e-3)
+    assert 30.0 < m.duration < 50.0
+    assert dense_peak(m, m.root_moment) <= limit * (1 + 1e-9)
+    shorter = rest_to_rest(model, math.pi / 2, m.duration * (1 - 1e-3))
+    assert shorter.peak_root_moment > limit

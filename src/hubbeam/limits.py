@@ -286,6 +286,17 @@ def _fastest_fixed(model, a, limits, tol, t_max, kwargs) -> Maneuver:
                 raise ValueError(
                     "the limits are met by arbitrarily fast slews; check their values"
                 )
+    if (hi - lo) > tol * hi and hi * float(model.omega.min()) >= _QUASI_STATIC_PHASE:
+        # quasi-static: the peaks of the plan at hi fall like duration^-2, which predicts the
+        # crossing; one plan just above it and one just below close the bracket (if the
+        # prediction is off, the bisection goes on from wherever they leave it)
+        p = peaks(best, tuple(limits))
+        need = max(hi * math.sqrt(p[k] / v) for k, v in limits.items())
+        above, below = need * (1.0 + 0.25 * tol), need * (1.0 - 0.25 * tol)
+        if lo < above < hi and (m := feasible(above)) is not None:
+            hi, best = above, m
+            if lo < below and feasible(below) is None:
+                lo = below
     while (hi - lo) > tol * hi:
         mid = 0.5 * (lo + hi)
         m = feasible(mid)
@@ -300,6 +311,7 @@ def _fastest_fixed(model, a, limits, tol, t_max, kwargs) -> Maneuver:
 #: ``duration^-2`` (the inertial load of a rigid slew), which predicts the duration a limit
 #: needs.
 QUASI_STATIC_PERIODS = 20.0
+_QUASI_STATIC_PHASE = 2 * math.pi * QUASI_STATIC_PERIODS
 
 
 def _refuse_beyond(model, duration, found, limits, t_max, budget) -> float | None:
