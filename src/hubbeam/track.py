@@ -22,9 +22,10 @@ the beam supports them (``dataclasses.replace`` on the :class:`~hubbeam.Beam` wh
 stiffening, Coriolis, with the tip body, the damping and the hub friction), integrated by
 scipy's DOP853 over each step with the step's torque held and its state carried from step to
 step; its tip deflection is ``w(l) = sum_j u_j(l) q_j``, as :mod:`hubbeam.nonlinear` reports
-it. The linear truth stays the default: it costs 0.2-0.3 s on 60 modes, the nonlinear one about
-2 s on 8 modes and 30 s on 24 (explicit steps of at most ``2 / omega_max``), and on the lab
-arm's slews the two differ by tens of micrometres at the tip (docs/drive.md). The same run is
+it. The linear truth stays the default: it costs 0.2-0.3 s on 60 modes, the nonlinear one
+3-4 s on 8 modes and about 30 s on 24 (explicit steps of at most ``2 / omega_max``; a loaded
+2-core machine), and on the lab arm's slews the two differ by tens of micrometres at the tip
+(docs/drive.md). The same run is
 repeated without feedback (the feedforward alone) for comparison.
 
 The tip **error** is the tip's position error along its path, ``(l + d)(theta - theta_ref)
@@ -86,8 +87,8 @@ class Truth:
         centrifugal softening, geometric stiffening, Coriolis, the tip body, damping and hub
         friction) instead of the linear one (default False: see the module docstring for the
         cost). Its ``modes`` are all nonlinear and integrated by scipy's DOP853 between
-        samples, so the cost grows with the fastest mode: 16 modes give the lab arm's figures
-        to a few parts in 1e5 (docs/drive.md), 60 take minutes.
+        samples, so the cost grows with the fastest mode: 24 modes give the lab arm's figures
+        to 0.6% or better (docs/drive.md), 60 take minutes.
     """
 
     modes: int = 60
