@@ -97,13 +97,19 @@ def _static_response(model: HubBeam, quantity: str) -> float:
 def _refuse_unreachable(model, angle, limits, t_max, budget) -> None:
     """Refuse at once limits that no slew up to ``t_max`` (or within the budget) can meet."""
     bound = rigid_lower_bound(model, angle, limits)
+    rigid = {k: v for k, v in limits.items() if k in ("torque", "acceleration")}
     names = ", ".join(f"max_{k}={v:g}" for k, v in limits.items())
+    if rigid and rigid_lower_bound(model, angle, rigid) > t_max:
+        names = ", ".join(f"max_{k}={v:g}" for k, v in rigid.items())
+        raise ValueError(
+            f"no slew of {angle:g} rad within max_duration={t_max:g} s can meet {names}: even "
+            f"the rigid body needs {rigid_lower_bound(model, angle, rigid):.4g} s (bang-bang)"
+        )
     if bound > t_max:
         raise ValueError(
             f"no slew of {angle:g} rad within max_duration={t_max:g} s can meet {names}: any "
-            f"rest-to-rest slew needs at least {bound:.4g} s (the rigid body's bang-bang time "
-            "for a torque or acceleration limit; for a root moment or tip deflection limit, "
-            "the static response weighted over the slew, hubbeam.limits.rigid_lower_bound)"
+            f"rest-to-rest slew needs at least {bound:.4g} s (the beam's static response "
+            "weighted over the slew, hubbeam.limits.rigid_lower_bound)"
         )
     if budget is not None and bound > 0.0:
         cost = predicted_plan_seconds(model.n_modes, float(model.omega.max()), bound)
