@@ -100,6 +100,13 @@ def test_bad_arguments_are_named(plan):
         track(plan, truth="60 modes")
 
 
+def test_unresolvable_sensor_noise_is_named():
+    small = hb.rest_to_rest(hb.HubBeam(hb.lab_arm(), 4), 0.05, 2.0)
+    with pytest.raises(ValueError, match=r"counts=1048576.*strain_noise") as err:
+        track(small, Truth(modes=6), counts=2**20, strain_noise=0.0, margins=False)
+    assert "Traceback" not in str(err.value)
+
+
 # -- the consistent nonlinear truth ---------------------------------------------------------
 # The nonlinear truth integrates all its modes with an explicit solver, so its cost grows
 # with its fastest mode: the tests use 6 to 12 modes (benchmarks/track_corners.py

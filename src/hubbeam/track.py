@@ -340,12 +340,25 @@ def track(
     qx = TIP_WEIGHT * np.outer(c_tip, c_tip) / band**2
     qx = qx + ENERGY_WEIGHT * np.diag(energy_w) / e_scale
     r = np.array([[1.0 / tau_scale**2]])
-    p = solve_discrete_are(phi, gam, qx, r)
+    try:
+        p = solve_discrete_are(phi, gam, qx, r)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise ValueError(
+            f"the LQR design failed for this plan and rate ({exc}); try another rate or band"
+        ) from None
     k_lqr = np.linalg.solve(r + gam.T @ p @ gam, gam.T @ p @ phi)
     # Kalman: torque disturbance (a fraction of the plan's torque) and the sensors' noise
     w_proc = (PROCESS_NOISE * tau_scale) ** 2 * (gam @ gam.T) + 1e-18 * np.eye(n)
     rv = np.diag(var)
-    pk = solve_discrete_are(phi.T, c.T, w_proc, rv)
+    try:
+        pk = solve_discrete_are(phi.T, c.T, w_proc, rv)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        # measured: counts = 2**20 with strain_noise = 0 on a 0.05-0.1 rad slew
+        raise ValueError(
+            f"the Kalman observer's design failed ({exc}): the sensors' noise is too small "
+            f"against the process noise to be resolved in float64; use fewer encoder counts "
+            f"(counts={n_counts}) or a larger strain_noise (now {noise:g})"
+        ) from None
     l_kal = pk @ c.T @ np.linalg.inv(c @ pk @ c.T + rv)
     w_low = 0.1 * float(model.free_hub_frequencies(1)[0])
     loop_margins = _margins(phi, gam, c, k_lqr, l_kal, dt, w_low) if margins else None
