@@ -395,6 +395,14 @@ class ModalSeries:
             parts += [self._modal_re, self._modal_im]
         return np.ascontiguousarray(np.concatenate(parts, axis=1).T)
 
+    @cached_property
+    def piecewise(self):
+        """Column 0 re-expanded on short panels (:func:`hubbeam.piecewise.reexpand`), built
+        once; None where that does not pay or does not resolve the series."""
+        from .piecewise import reexpand
+
+        return reexpand(self)
+
     @property
     def _n_modes(self) -> int:
         return 0 if self.modal is None else int(self.modal.shape[1])

@@ -213,7 +213,7 @@ class Maneuver(PhysicalOutputs):
         ``t`` may have any shape; so has the result (hubbeam.plan: one behaviour outside
         the interval for every plan).
         """
-        return zero_outside(lambda s: self._control(s)[0], self.t0, self.t1, t)
+        return zero_outside(_first(self._control), self.t0, self.t1, t)
 
     __call__ = control
 
@@ -296,7 +296,8 @@ class Maneuver(PhysicalOutputs):
         """``max |v(t)|`` on ``[t0, t1]``, sampled densely [rad/s^2]."""
         nodes, _ = self._quadrature
         grid = np.concatenate([[self.t0], nodes, [self.t1]])
-        return _refined_peak(lambda t: np.abs(self._control(t)[0]), grid)
+        control = _first(self._control)
+        return _refined_peak(lambda t: np.abs(control(t)), grid)
 
     def _peak_of(self, f) -> float:
         """Peak of ``|f|``: 8 samples a period of the fastest mode (and of the polynomial's
@@ -332,7 +333,7 @@ class Maneuver(PhysicalOutputs):
     def control_energy(self) -> float:
         """``int_{t0}^{t1} v(t)^2 dt`` [rad^2/s^3]."""
         nodes, weights = self._quadrature
-        return float(weights @ self._control(nodes)[0] ** 2)
+        return float(weights @ _first(self._control)(nodes) ** 2)
 
 
 #: Times per chunk of the physical outputs: the state of one chunk (``n_states`` rows)
@@ -452,12 +453,16 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
 def _noise_effect(model: HubBeam, series: ModalSeries, T: float) -> float:
     """What the float64 evaluation noise of the control can do to ``x(t1)`` (absolute).
 
-    The noise (RMS, :meth:`ModalSeries.rounding_noise`) enters (2.1) through ``b``; over
-    ``T`` it moves the rates by at most ``T |noise|`` and the angle by ``T^2 |noise|``. A
-    quadrature on other nodes sees other samples of it: twice the RMS effect is the margin.
+    The noise (RMS, :meth:`ModalSeries.rounding_noise`, or that of the piecewise
+    re-expansion where the plan's control is one: :func:`_first`) enters (2.1) through
+    ``b``; over ``T`` it moves the rates by at most ``T |noise|`` and the angle by
+    ``T^2 |noise|``. A quadrature on other nodes sees other samples of it: twice the RMS
+    effect is the margin.
     """
     gain = max(1.0, T) * math.sqrt(1.0 + float(np.sum(np.asarray(model.b) ** 2)))
-    return 2.0 * T * gain * series.rounding_noise()
+    fast = getattr(series, "piecewise", None)
+    noise = series.rounding_noise() if fast is None else fast.rounding_noise()
+    return 2.0 * T * gain * noise
 
 
 def predicted_plan_seconds(n_modes: int, omega_max: float = 0.0, duration: float = 0.0) -> float:
@@ -683,6 +688,13 @@ def steer(
 
 
 def _first(series: ModalSeries):
+    """The control of a plan: the series' piecewise re-expansion where it has one
+    (:attr:`ModalSeries.piecewise`), else its first column evaluated directly. The same
+    function is verified (:func:`_verify`) and returned (:meth:`Maneuver.control`)."""
+    fast = getattr(series, "piecewise", None)
+    if fast is not None:
+        return fast
+
     def control(t):
         return series(t)[0]
 

@@ -1,0 +1,294 @@
+"""Piecewise Chebyshev re-expansion of a planned control: a cheap evaluator per point.
+
+A plan's control ``v(t) = R(tau) + Re sum_j e^{i w_j (t - t0)} G_j(tau)``
+(:class:`hubbeam.flat.ModalSeries`) costs ``O(N degree)`` per point evaluated directly. On
+short panels the same function is a Chebyshev series of low degree: :func:`reexpand` samples
+the series once per plan at the Chebyshev points of every panel and keeps the interpolants
+(:class:`PiecewiseChebyshev`), which cost ``O(m)`` per point (``m + 1`` coefficients a panel).
+
+Panels. The local "phase rate" of the control is at most ``w_max + d_max`` (the fastest
+oscillating part and its decay) plus, for a polynomial of degree ``d`` in
+``x = 2 tau - 1``, ``d / sqrt(1 - x^2)`` per unit of ``x`` (``T_d(cos theta) = cos(d theta)``).
+The panels equidistribute its integral ``Phi(x) = (w_max + d_max) T (x + 1)/2 +
+d (pi - arccos x)``, each sweeping ``2 a`` radians; the degree per panel
+``m = 1.05 a + 8 a^(1/3) + 16`` is where the Chebyshev coefficients ``2 J_k(a)`` of
+``e^{i a x}`` on ``[-1, 1]`` have fallen below ``1e-17`` (checked for ``a`` in 4..64), with
+a margin for the polynomial factors. The largest of the last four coefficients over all
+panels is measured (:attr:`PiecewiseChebyshev.tail`); above ``1e-12`` of the largest
+coefficient the re-expansion is not used.
+
+The evaluator is *the* control of a plan that uses it: :class:`hubbeam.Maneuver` returns it
+and the independent simulator verifies it (so a wrong evaluator is refused like a wrong
+plan); its own float64 rounding is measured by :meth:`PiecewiseChebyshev.rounding_noise`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = ["PiecewiseChebyshev", "reexpand"]
+
+#: Half the phase (radians) swept on one panel for a control with oscillating parts, and
+#: for a polynomial alone (whose samples are cheap, so shorter panels of lower degree).
+HALF_SWING_MODAL = 24.0
+HALF_SWING_POLYNOMIAL = 6.0
+#: Largest accepted ``tail / max |coefficient|``.
+MAX_TAIL = 1e-12
+#: Most panels built (beyond, the direct evaluation is used).
+MAX_PANELS = 200_000
+#: Points per chunk of the evaluation.
+_CHUNK = 4096
+
+
+def panel_degree(a: float) -> int:
+    """Chebyshev degree per panel for a half swing of ``a`` radians (module docstring)."""
+    return math.ceil(1.05 * a + 8.0 * a ** (1.0 / 3.0) + 16.0)
+
+
+@lru_cache(maxsize=8)
+def _interpolation(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """First-kind Chebyshev points ``x_l`` (``m + 1``), the matrix taking values there to
+    Chebyshev coefficients (a discrete cosine transform) and the one taking them to the
+    interpolant's derivative there, all read-only."""
+    n = m + 1
+    ang = np.pi * (np.arange(n) + 0.5) / n
+    x = np.cos(ang)
+    mat = (2.0 / n) * np.cos(np.outer(np.arange(n), ang))
+    mat[0] *= 0.5
+    cheb = np.polynomial.chebyshev
+    deriv = cheb.chebder(np.eye(n), axis=0)  # (m, n): coefficients of T_k'
+    dmat = cheb.chebvander(x, m - 1) @ deriv @ mat
+    for a in (x, mat, dmat):
+        a.setflags(write=False)
+    return x, mat, dmat
+
+
+_SPLITTER = 134217729.0  # 2**27 + 1
+
+
+def _two_prod(a, b):
+    """``a * b = p + e`` exactly (Dekker), elementwise."""
+    p = a * b
+    c = _SPLITTER * a
+    ah = c - (c - a)
+    c = _SPLITTER * b
+    bh = c - (c - b)
+    al, bl = a - ah, b - bh
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+def _two_sum(a, b):
+    """``a + b = s + e`` exactly (Knuth), elementwise."""
+    s = a + b
+    bb = s - a
+    return s, (a - (s - bb)) + (b - bb)
+
+
+@dataclass(frozen=True, eq=False)
+class PiecewiseChebyshev:
+    """A scalar function on ``[t0, t1]`` as Chebyshev series on panels.
+
+    Attributes
+    ----------
+    edges : ndarray, shape (P + 1,)
+        Panel edges, ``edges[0] = t0``, ``edges[-1] = t1``, increasing.
+    coef : ndarray, shape (P, m + 1)
+        Chebyshev coefficients of each panel in its local variable ``(t - mid) / half``.
+    tail : float
+        The largest of the last four coefficients over all panels (the resolution check).
+    mid, half : ndarray, shape (P,)
+        Centre and half width of each panel (float64 numbers that define the local
+        variable: ``t - mid`` is exact near the panel, so ``x`` is accurate to rounding).
+    lut : ndarray or None
+        The panel of the start of each of ``G`` equal cells of ``[t0, t1]``, cells at most a
+        quarter of the narrowest panel (so a point's panel is the cell's or a neighbour);
+        None: panels are found by bisection.
+    """
+
+    edges: np.ndarray
+    coef: np.ndarray
+    tail: float
+    mid: np.ndarray
+    half: np.ndarray
+    lut: np.ndarray | None = None
+
+    @property
+    def t0(self) -> float:
+        return float(self.edges[0])
+
+    @property
+    def t1(self) -> float:
+        return float(self.edges[-1])
+
+    def _local(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Panel index and local variable in ``[-1, 1]`` of the times ``t`` (1-D)."""
+        e = self.edges
+        if self.lut is None:
+            idx = np.searchsorted(e, t, side="right") - 1
+        else:
+            cells = self.lut.size
+            g = (t - e[0]) * (cells / (e[-1] - e[0]))
+            np.clip(g, 0.0, cells - 1, out=g)
+            idx = self.lut[g.astype(np.intp)]
+            idx += t >= e[idx + 1]
+            np.clip(idx, 0, e.size - 2, out=idx)
+            idx -= t < e[idx]
+        np.clip(idx, 0, e.size - 2, out=idx)
+        x = (t - self.mid[idx]) / self.half[idx]
+        np.clip(x, -1.0, 1.0, out=x)
+        return idx, x
+
+    @property
+    def _rows(self) -> np.ndarray:
+        """``coef`` transposed, contiguous: row ``k`` holds ``c_k`` of every panel."""
+        rows = self.__dict__.get("_rows_cache")
+        if rows is None:
+            rows = np.ascontiguousarray(self.coef.T)
+            object.__setattr__(self, "_rows_cache", rows)
+        return rows
+
+    def __call__(self, t: object) -> np.ndarray:
+        """Values at ``t`` (any shape; times outside ``[t0, t1]`` are clamped to it).
+
+        Clenshaw's recurrence per point, on the coefficients of its panel (gathered per
+        step), in chunks that stay in cache.
+        """
+        tt = np.asarray(t, dtype=float)
+        flat = tt.ravel()
+        out = np.empty(flat.size)
+        rows = self._rows
+        m1 = rows.shape[0]
+        for s in range(0, flat.size, _CHUNK):
+            idx, x = self._local(flat[s : s + _CHUNK])
+            if m1 == 1:
+                out[s : s + x.size] = rows[0].take(idx)
+                continue
+            x2 = 2.0 * x
+            b1 = np.zeros_like(x)  # b_{k+1}
+            b2 = np.zeros_like(x)  # b_{k+2}
+            tmp = np.empty_like(x)
+            for k in range(m1 - 1, 0, -1):
+                # b_k = c_k + 2 x b_{k+1} - b_{k+2}
+                np.multiply(x2, b1, out=tmp)
+                tmp -= b2
+                tmp += rows[k].take(idx)
+                b1, b2, tmp = tmp, b1, b2
+            # f = c_0 + x b_1 - b_2
+            np.multiply(x, b1, out=tmp)
+            tmp -= b2
+            tmp += rows[0].take(idx)
+            out[s : s + x.size] = tmp
+        return out.reshape(tt.shape)
+
+    def rounding_noise(self, samples: int = 1001) -> float:
+        """RMS of the float64 evaluation error at ``samples`` uniform times, measured
+        against the same evaluation in ``numpy.longdouble`` from the same coefficients
+        (where ``longdouble`` is no wider than float64: a bound from the coefficients)."""
+        t = np.linspace(self.t0, self.t1, samples)
+        v64 = self(t)
+        ld = np.longdouble
+        if np.finfo(ld).eps >= np.finfo(float).eps:  # pragma: no cover - no extended type
+            return float(4 * np.finfo(float).eps * np.max(np.sum(np.abs(self.coef), axis=1)))
+        idx = np.clip(np.searchsorted(self.edges, t, side="right") - 1, 0, self.mid.size - 1)
+        x = np.clip((t.astype(ld) - self.mid[idx].astype(ld)) / self.half[idx].astype(ld), -1, 1)
+        g = self.coef[idx].astype(ld)
+        m1 = g.shape[1]
+        acc = g[:, 0] + (g[:, 1] * x if m1 > 1 else 0)
+        t_prev, t_cur = np.ones_like(x), x
+        for k in range(2, m1):
+            t_prev, t_cur = t_cur, ld(2) * x * t_cur - t_prev
+            acc = acc + g[:, k] * t_cur
+        diff = (v64 - acc).astype(float)
+        return float(np.sqrt(np.mean(diff**2)))
+
+
+def panel_edges(t0: float, t1: float, rate: float, degree: int, half_swing: float) -> np.ndarray:
+    """Edges equidistributing ``Phi`` (module docstring) with ``2 half_swing`` per panel."""
+    span = t1 - t0
+    total = rate * span + degree * math.pi
+    wanted = total / (2.0 * half_swing)
+    if not wanted <= MAX_PANELS:
+        raise ValueError("too many panels")
+    n = max(1, math.ceil(wanted))
+    xs = np.union1d(np.linspace(-1.0, 1.0, 8 * n + 1), -np.cos(np.linspace(0.0, np.pi, 8 * n + 1)))
+    xs = np.clip(xs, -1.0, 1.0)
+    phi = rate * span * (xs + 1.0) / 2.0 + degree * (np.pi - np.arccos(xs))
+    levels = np.linspace(0.0, phi[-1], n + 1)
+    ex = np.interp(levels, phi, xs)
+    edges = t0 + (ex + 1.0) * (span / 2.0)
+    edges[0], edges[-1] = t0, t1
+    return np.maximum.accumulate(edges)
+
+
+def reexpand(series, column: int = 0) -> PiecewiseChebyshev | None:
+    """The piecewise re-expansion of column ``column`` of a ``ModalSeries``, or None where it
+    would not pay (a polynomial of low degree) or does not resolve the series (its tail)."""
+    t0, t1 = float(series.t0), float(series.t1)
+    if not (np.isfinite(t0) and np.isfinite(t1) and t1 > t0):
+        return None
+    degree = series.rigid.shape[0] - 1
+    modal = series.modal is not None and series.modal.shape[1] > 0
+    rate = 0.0
+    if modal:
+        rate = float(np.max(np.abs(series.omega)))
+        if series.decay is not None:
+            rate += float(np.max(np.abs(series.decay)))
+    a = HALF_SWING_MODAL if modal else HALF_SWING_POLYNOMIAL
+    m = panel_degree(a)
+    if not modal:
+        if degree <= m:
+            return None
+        m = min(m, degree)
+    try:
+        edges = panel_edges(t0, t1, rate, degree, a)
+    except ValueError:
+        return None
+    x, mat, dmat = _interpolation(m)
+    mid = 0.5 * (edges[:-1] + edges[1:])
+    half = 0.5 * (edges[1:] - edges[:-1])
+    if not np.all(half > 0.0):
+        return None
+    # the float64 sample times miss mid + half x_l by about 1e-16 |t| (large against
+    # half): the exact misses (two-product, two-sum) move each value to its Chebyshev point
+    # with the interpolant's derivative, a correction of relative size 1e-16 |t| / half
+    p_hi, p_lo = _two_prod(half[:, None], x[None, :])
+    t, s_lo = _two_sum(mid[:, None], p_hi)
+    miss = (s_lo + p_lo) / half[:, None]  # (mid + half x_l) - t, in local units
+    inside = (t >= t0) & (t <= t1)
+    t = np.clip(t, t0, t1)
+    values = series(t.ravel())[column].reshape(t.shape)
+    if not np.all(np.isfinite(values)):
+        return None
+    values = values + np.where(inside, miss, 0.0) * (values @ dmat.T)
+    coef = np.ascontiguousarray(values @ mat.T)
+    scale = float(np.max(np.abs(coef)))
+    tail = float(np.max(np.abs(coef[:, -4:])))
+    if scale > 0.0 and tail > MAX_TAIL * scale:
+        return None
+    edges.setflags(write=False)
+    coef.setflags(write=False)
+    lut = _lookup(edges)
+    for arr in (mid, half, lut):
+        if arr is not None:
+            arr.setflags(write=False)
+    return PiecewiseChebyshev(edges, coef, tail, mid, half, lut)
+
+
+#: Most cells of the lookup table.
+_MAX_CELLS = 1 << 20
+
+
+def _lookup(edges: np.ndarray) -> np.ndarray | None:
+    """The panel of the start of each cell (:attr:`PiecewiseChebyshev.lut`), or None."""
+    span = edges[-1] - edges[0]
+    narrowest = float(np.min(np.diff(edges)))
+    cells = math.ceil(4.0 * span / narrowest) if narrowest > 0 else _MAX_CELLS + 1
+    if cells > _MAX_CELLS:
+        return None
+    starts = edges[0] + np.arange(cells) * (span / cells)
+    lut = np.searchsorted(edges, starts, side="right") - 1
+    return np.clip(lut, 0, edges.size - 2).astype(np.intp)

@@ -1,0 +1,138 @@
+"""The piecewise re-expansion of a plan's control (hubbeam.piecewise).
+
+References come from mpmath (the series evaluated term by term at 40 digits) and from
+numpy's bisection (``searchsorted``) for the panel lookup; the steering tests check that the
+re-expansion is what the verifier simulates and what a plan returns, so that a wrong one is
+refused.
+"""
+
+from __future__ import annotations
+
+import mpmath
+import numpy as np
+import pytest
+
+import hubbeam.piecewise as pw
+from hubbeam import Beam, HubBeam, PrecisionError, rest_to_rest, steer
+from hubbeam.flat import ModalSeries
+
+BEAM = Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5, hub_inertia=0.3)
+
+
+def _vibrating(model: HubBeam) -> np.ndarray:
+    j = np.arange(1, model.n_modes + 1)
+    return model.state(0.0, 0.0, 0.01 / j**2, 0.01 * model.omega / j**2)
+
+
+def _mp_value(series: ModalSeries, t: float) -> float:
+    """Column 0 of the series at ``t``, term by term in mpmath (40 digits)."""
+    with mpmath.workdps(40):
+        t0, t1 = mpmath.mpf(series.t0), mpmath.mpf(series.t1)
+        x = 2 * (mpmath.mpf(t) - t0) / (t1 - t0) - 1
+        m = series.rigid.shape[0]
+        cheb = [mpmath.chebyt(k, x) for k in range(m)]
+        val = mpmath.fsum(mpmath.mpf(series.rigid[k, 0]) * cheb[k] for k in range(m))
+        if series.modal is not None:
+            for j, w in enumerate(series.omega):
+                g = mpmath.fsum(
+                    mpmath.mpc(complex(series.modal[k, j, 0])) * cheb[k] for k in range(m)
+                )
+                val += mpmath.re(mpmath.exp(1j * mpmath.mpf(w) * (mpmath.mpf(t) - t0)) * g)
+        return float(val)
+
+
+def _size(series: ModalSeries) -> float:
+    """``sum |coefficients|`` of column 0: the scale of its float64 rounding."""
+    out = float(np.abs(series.rigid[:, 0]).sum())
+    if series.modal is not None:
+        out += float(np.abs(series.modal[:, :, 0]).sum())
+    return out
+
+
+@pytest.mark.parametrize("kind", ["rest", "vibrating"])
+def test_reexpansion_matches_the_series_to_rounding(kind):
+    model = HubBeam(BEAM, 12)
+    x1 = model.state(1.0)
+    x0 = model.state(0.0) if kind == "rest" else _vibrating(model)
+    m = steer(model, x0, x1, 0.0, 1.5)
+    series = m._control
+    p = series.piecewise
+    assert isinstance(p, pw.PiecewiseChebyshev)
+    rng = np.random.default_rng(1)
+    t = np.concatenate([[0.0, 1.5], p.edges[1:-1], rng.uniform(0.0, 1.5, 40)])
+    ref = np.array([_mp_value(series, float(s)) for s in t])
+    assert np.max(np.abs(p(t) - ref)) <= 1e-14 * _size(series)
+    assert p.tail <= pw.MAX_TAIL * np.max(np.abs(p.coef))
+
+
+def test_the_lookup_finds_the_panel_of_every_time():
+    series = steer(
+        HubBeam(BEAM, 10), _vibrating(HubBeam(BEAM, 10)), HubBeam(BEAM, 10).state(1.0), 0.0, 2.0
+    )._control
+    p = series.piecewise
+    assert p.lut is not None
+    e = p.edges
+    t = np.concatenate(
+        [
+            e,
+            np.nextafter(e, -np.inf),
+            np.nextafter(e, np.inf),
+            np.random.default_rng(2).uniform(0, 2, 5000),
+        ]
+    )
+    t = np.clip(t, e[0], e[-1])
+    idx, x = p._local(t)
+    ref = np.clip(np.searchsorted(e, t, side="right") - 1, 0, e.size - 2)
+    assert np.array_equal(idx, ref)
+    assert np.all(np.abs(x) <= 1.0)
+
+
+def test_a_low_degree_polynomial_is_not_reexpanded():
+    m = rest_to_rest(HubBeam(BEAM, 2), 1.0, 1.0)
+    assert m._control.piecewise is None
+    t = np.linspace(0.0, 1.0, 7)
+    assert np.array_equal(m.control(t), m._control(t)[0])
+
+
+def test_an_unresolved_series_is_not_reexpanded(monkeypatch):
+    """The measured tail decides: a degree far too low for the panels is refused."""
+    model = HubBeam(BEAM, 8)
+    series = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)._control
+    monkeypatch.setattr(pw, "panel_degree", lambda a: 4)
+    assert pw.reexpand(series) is None
+
+
+def test_the_plan_returns_the_function_it_verified():
+    model = HubBeam(BEAM, 8)
+    m = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)
+    p = m._control.piecewise
+    assert p is not None
+    t = np.linspace(0.0, 2.0, 1001)
+    assert np.array_equal(m.control(t), p(t))
+    assert m.peak_control >= np.max(np.abs(p(t)))
+
+
+@pytest.mark.parametrize("kind", ["rest", "vibrating"])
+def test_a_wrong_reexpansion_is_refused(monkeypatch, kind):
+    """The verifier simulates the re-expansion: 1% off, the plan does not pass."""
+    real = pw.reexpand
+
+    def wrong(series, column=0):
+        p = real(series, column)
+        if p is None:
+            return None
+        return pw.PiecewiseChebyshev(p.edges, 1.01 * p.coef, p.tail, p.mid, p.half, p.lut)
+
+    monkeypatch.setattr(pw, "reexpand", wrong)
+    model = HubBeam(BEAM, 12)
+    x0 = model.state(0.0) if kind == "rest" else _vibrating(model)
+    with pytest.raises(PrecisionError, match="does not meet"):
+        steer(model, x0, model.state(1.0), 0.0, 2.0)
+
+
+def test_rounding_noise_is_measured_against_longdouble():
+    model = HubBeam(BEAM, 8)
+    p = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)._control.piecewise
+    noise = p.rounding_noise()
+    peak = np.max(np.abs(p(np.linspace(0.0, 2.0, 1001))))
+    assert 0.0 <= noise <= 1e-14 * peak
