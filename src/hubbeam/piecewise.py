@@ -232,50 +232,171 @@ def reexpand(series, column: int = 0) -> PiecewiseChebyshev | None:
         return None
     degree = series.rigid.shape[0] - 1
     modal = series.modal is not None and series.modal.shape[1] > 0
-    rate = 0.0
-    if modal:
-        rate = float(np.max(np.abs(series.omega)))
-        if series.decay is not None:
-            rate += float(np.max(np.abs(series.decay)))
-    a = HALF_SWING_MODAL if modal else HALF_SWING_POLYNOMIAL
-    m = panel_degree(a)
-    if not modal:
-        if degree <= m:
-            return None
-        m = min(m, degree)
     try:
-        edges = panel_edges(t0, t1, rate, degree, a)
+        if modal:
+            built = _modal_panels(series, column, t0, t1, degree)
+        else:
+            built = _polynomial_panels(series, column, t0, t1, degree)
     except ValueError:
         return None
-    x, mat, dmat = _interpolation(m)
-    mid = 0.5 * (edges[:-1] + edges[1:])
-    half = 0.5 * (edges[1:] - edges[:-1])
-    if not np.all(half > 0.0):
+    if built is None:
         return None
-    # the float64 sample times miss mid + half x_l by about 1e-16 |t| (large against
-    # half): the exact misses (two-product, two-sum) move each value to its Chebyshev point
-    # with the interpolant's derivative, a correction of relative size 1e-16 |t| / half
-    p_hi, p_lo = _two_prod(half[:, None], x[None, :])
-    t, s_lo = _two_sum(mid[:, None], p_hi)
-    miss = (s_lo + p_lo) / half[:, None]  # (mid + half x_l) - t, in local units
-    inside = (t >= t0) & (t <= t1)
-    t = np.clip(t, t0, t1)
-    values = series(t.ravel())[column].reshape(t.shape)
-    if not np.all(np.isfinite(values)):
+    edges, mid, half, coef = built
+    if not np.all(np.isfinite(coef)):
         return None
-    values = values + np.where(inside, miss, 0.0) * (values @ dmat.T)
-    coef = np.ascontiguousarray(values @ mat.T)
     scale = float(np.max(np.abs(coef)))
     tail = float(np.max(np.abs(coef[:, -4:])))
     if scale > 0.0 and tail > MAX_TAIL * scale:
         return None
-    edges.setflags(write=False)
-    coef.setflags(write=False)
     lut = _lookup(edges)
-    for arr in (mid, half, lut):
+    for arr in (edges, coef, mid, half, lut):
         if arr is not None:
             arr.setflags(write=False)
     return PiecewiseChebyshev(edges, coef, tail, mid, half, lut)
+
+
+def _polynomial_panels(series, column: int, t0: float, t1: float, degree: int):
+    """Panels equidistributing the polynomial's phase; values sampled directly."""
+    m = panel_degree(HALF_SWING_POLYNOMIAL)
+    if degree <= m:
+        return None
+    edges = panel_edges(t0, t1, 0.0, degree, HALF_SWING_POLYNOMIAL)
+    mid = 0.5 * (edges[:-1] + edges[1:])
+    half = 0.5 * (edges[1:] - edges[:-1])
+    if not np.all(half > 0.0):
+        return None
+    x, mat, dmat = _interpolation(m)
+    values = _corrected_values(lambda t: series(t)[column], mid, half, x, dmat, t0, t1)
+    return edges, mid, half, np.ascontiguousarray(values @ mat.T)
+
+
+def _corrected_values(f, mid, half, x, dmat, lo: float, hi: float) -> np.ndarray:
+    """``f`` at the Chebyshev points ``mid + half x_l`` of every panel, shape (P, m + 1).
+
+    The float64 sample points miss ``mid + half x_l`` by about ``1e-16 |mid|`` (large against
+    ``half``): the exact misses (two-product, two-sum) move each value to its Chebyshev
+    point with the interpolant's derivative (a correction of relative size
+    ``1e-16 |mid| / half``, so first order is exact to rounding). Leading axes of ``f``'s
+    values (several functions at once) are kept: shape (..., P, m + 1).
+    """
+    p_hi, p_lo = _two_prod(half[:, None], x[None, :])
+    t, s_lo = _two_sum(mid[:, None], p_hi)
+    miss = (s_lo + p_lo) / half[:, None]  # (mid + half x_l) - t, in local units
+    miss = np.where((t >= lo) & (t <= hi), miss, 0.0)
+    t = np.clip(t, lo, hi)
+    values = np.asarray(f(t.ravel()))
+    values = values.reshape((*values.shape[:-1], *t.shape))
+    return values + miss * (values @ dmat.T)
+
+
+#: Points per chunk of the modal build.
+_BUILD_CHUNK = 16384
+
+
+def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
+    """Equal panels for a series with oscillating parts, values built without the direct
+    evaluation's ``O(N degree)`` per point.
+
+    The non-oscillating parts ``R``, ``Re G_j``, ``Im G_j`` (polynomials of degree ``d`` in
+    ``x``) are first re-expanded on a few panels of ``x`` (the polynomial's own phase,
+    :data:`HALF_SWING_POLYNOMIAL`), which makes each of them ``O(m_c)`` per point. All
+    panels of ``t`` have the same half width ``h``, so that at the Chebyshev point
+    ``mid_p + h x_l`` the oscillating factor is the product of ``e^{i w_j (mid_p - t0)}``
+    (per panel, phase reduced exactly as in the direct evaluation) and
+    ``e^{i w_j h x_l}`` (one matrix, its phase in double-double).
+    """
+    from .flat import _chebyshev_rows, _reduced_phase
+
+    span = t1 - t0
+    omega = np.asarray(series.omega, dtype=float)
+    decay = None if series.decay is None else np.asarray(series.decay, dtype=float)
+    rate = float(np.max(np.abs(omega))) + (0.0 if decay is None else float(np.max(decay)))
+    wanted = rate * span / (2.0 * HALF_SWING_MODAL)
+    if not wanted <= MAX_PANELS:
+        raise ValueError("too many panels")
+    n_pan = max(1, math.ceil(wanted))
+    h = span / (2 * n_pan)
+    mid = t0 + (2.0 * np.arange(n_pan) + 1.0) * h
+    edges = np.empty(n_pan + 1)
+    edges[:-1] = t0 + 2.0 * np.arange(n_pan) * h
+    edges[-1] = t1
+    # the polynomial parts add their own phase, most on the end panels
+    theta = np.arccos(np.clip(2.0 * (edges - t0) / span - 1.0, -1.0, 1.0))
+    poly = 0.5 * degree * float(np.max(theta[:-1] - theta[1:]))
+    m = panel_degree(rate * h + poly)
+    x, mat, _ = _interpolation(m)
+
+    # non-oscillating parts of this column: rows R, Re G_j, Im G_j
+    n_modes, k = omega.size, series.rigid.shape[1]
+    coef = series._coefficients  # (K + 2 N K, degree + 1)
+    pick = [column, *(k + j * k + column for j in range(n_modes))]
+    pick += [k + n_modes * k + j * k + column for j in range(n_modes)]
+    parts = coef[pick]
+    mc = panel_degree(HALF_SWING_POLYNOMIAL)
+    if degree > mc:
+        xe = panel_edges(-1.0, 1.0, 0.0, degree, HALF_SWING_POLYNOMIAL)
+        xm, xh = 0.5 * (xe[:-1] + xe[1:]), 0.5 * (xe[1:] - xe[:-1])
+        if not np.all(xh > 0.0):
+            return None
+        u, matc, dmatc = _interpolation(mc)
+
+        def global_parts(xs):
+            rows = np.empty((degree + 1, xs.size))
+            rows[1] = xs
+            _chebyshev_rows(rows, xs)
+            return parts @ rows
+
+        vals = _corrected_values(global_parts, xm, xh, u, dmatc, -1.0, 1.0)
+        local = np.ascontiguousarray(np.moveaxis(vals @ matc.T, 1, 0))  # (Pc, 2N+1, mc+1)
+    else:
+        xe = np.array([-1.0, 1.0])
+        xm, xh = np.zeros(1), np.ones(1)
+        local = parts[None]
+
+    # e^{i w_j h x_l} in double-double, and its decay
+    c_hi, c_lo = _two_prod(omega, h)
+    p_hi, p_lo = _two_prod(c_hi[:, None], x[None, :])
+    lo = p_lo + c_lo[:, None] * x[None, :]
+    cs, sn = np.cos(p_hi), np.sin(p_hi)
+    inner = (cs - sn * lo) + 1j * (sn + cs * lo)  # (N, m + 1)
+    if decay is not None:
+        with np.errstate(under="ignore"):
+            inner = inner * np.exp(-decay[:, None] * (h * x)[None, :])
+
+    values = np.empty((n_pan, m + 1))
+    per = max(1, _BUILD_CHUNK // (m + 1))
+    for a in range(0, n_pan, per):
+        pm = mid[a : a + per]
+        phase = _reduced_phase(omega, pm, t0)  # (N, c)
+        outer = np.cos(phase) + 1j * np.sin(phase)
+        if decay is not None:
+            with np.errstate(under="ignore"):
+                outer = outer * np.exp(-np.outer(decay, pm - t0))
+        tl = (pm[:, None] - t0) + h * x[None, :]
+        xf = np.clip(tl * (2.0 / span) - 1.0, -1.0, 1.0).ravel()
+        gi = np.clip(np.searchsorted(xe, xf, side="right") - 1, 0, xm.size - 1)
+        order = np.argsort(gi, kind="stable")
+        bounds = np.searchsorted(gi[order], np.arange(xm.size + 1))
+        at = np.empty((2 * n_modes + 1, xf.size))
+        rows = np.empty((local.shape[2], xf.size))
+        for g in range(xm.size):
+            sel = order[bounds[g] : bounds[g + 1]]
+            if sel.size == 0:
+                continue
+            ug = (xf[sel] - xm[g]) / xh[g]
+            r = rows[:, : sel.size]
+            if r.shape[0] > 1:
+                r[1] = ug
+            _chebyshev_rows(r, ug)
+            at[:, sel] = local[g] @ r
+        c = pm.size
+        at = at.reshape(2 * n_modes + 1, c, m + 1)
+        e = outer[:, :, None] * inner[:, None, :]  # (N, c, m + 1)
+        val = at[0] + np.einsum("ncl,ncl->cl", e.real, at[1 : 1 + n_modes])
+        val -= np.einsum("ncl,ncl->cl", e.imag, at[1 + n_modes :])
+        values[a : a + c] = val
+    half = np.full(n_pan, h)
+    return edges, mid, half, np.ascontiguousarray(values @ mat.T)
 
 
 #: Most cells of the lookup table.
