@@ -768,3 +768,41 @@ def test_rigid_series_is_numpys_chebval_to_the_last_bit():
         t = rng.uniform(0.5, 2.5, 10000)
         ref = np.polynomial.chebyshev.chebval((t - 0.5) * 1.0 - 1.0, rigid)
         assert np.array_equal(series(t), ref)
+
+
+def test_composed_operator_matches_exact_factor_by_factor_application():
+    """In ball arithmetic ``prod_i (1 + a1_i D + a2_i D^2)`` is composed first and applied
+    with one product; the reference applies the factors one at a time, exactly in rationals
+    (real factors) or in balls (complex ones), and the balls must contain it."""
+    from hubbeam.flat import _apply, _product_apply, _rigid_pairs, _shifted_pairs
+
+    def rational(x):
+        man, exp = (int(v) for v in x.mid().man_exp())
+        return flint.fmpq(man << exp) if exp >= 0 else flint.fmpq(man, 1 << -exp)
+
+    def q(x: float):
+        return flint.fmpq(*Fraction(x).as_integer_ratio())
+
+    omega = np.array([3.5, 22.25, 61.75, 120.875])
+    b = np.array([1.0, -0.75, 0.5, -0.5])
+    T = 2.0
+    be = ArbBackend(512, 60)
+    with be:
+        sc = flat.scalars(be, omega, b, T)
+        s = be.transition(15)
+        got = _product_apply(be, s, _rigid_pairs(sc))
+        exact = flint.fmpq_poly([rational(c) for c in s.coeffs()])
+        for w in omega:
+            exact = exact + exact.derivative().derivative() / (q(T) ** 2 * q(w) ** 2)
+        assert got.degree() == exact.degree()
+        for c, r in zip(got.coeffs(), exact.coeffs(), strict=True):
+            assert c.contains(flint.arb(r))
+        for j in range(omega.size):
+            pairs = _shifted_pairs(sc, j)
+            got = _product_apply(be, s, pairs)
+            one = s
+            for a1, a2 in pairs:
+                one = _apply(be, one, a1, a2)
+            assert got.degree() == one.degree()
+            for c, r in zip(got.coeffs(), one.coeffs(), strict=True):
+                assert c.overlaps(r)

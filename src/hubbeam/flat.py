@@ -146,16 +146,26 @@ def _inv_lam2(sc: Scalars, j: int):
 
 def rigid_factors(be, sc: Scalars) -> list[Callable]:
     """The factors ``1 + D^2/omega_i^2`` of ``F(D)`` as functions of a polynomial."""
-    out = []
-    for k, w in enumerate(sc.omega):
-        a2 = 1 / (sc.T * sc.T * w * w)
-        a1 = None if sc.zeta is None else 2 * sc.zeta[k] / (sc.T * w)
-        out.append(lambda p, a1=a1, a2=a2: _apply(be, p, a1, a2))
-    return out
+    return [lambda p, a1=a1, a2=a2: _apply(be, p, a1, a2) for a1, a2 in _rigid_pairs(sc)]
 
 
 def shifted_factors(be, sc: Scalars, j: int) -> list[Callable]:
     """The factors ``1 + (D^2 + 2 i w_j D)/(w_i^2 - w_j^2)``, ``i != j``, of ``Q_j``."""
+    return [lambda p, a1=a1, a2=a2: _apply(be, p, a1, a2) for a1, a2 in _shifted_pairs(sc, j)]
+
+
+def _rigid_pairs(sc: Scalars) -> list:
+    """``(a1, a2)`` of the factors ``1 + a1 D + a2 D^2`` of :func:`rigid_factors`."""
+    out = []
+    for k, w in enumerate(sc.omega):
+        a2 = 1 / (sc.T * sc.T * w * w)
+        a1 = None if sc.zeta is None else 2 * sc.zeta[k] / (sc.T * w)
+        out.append((a1, a2))
+    return out
+
+
+def _shifted_pairs(sc: Scalars, j: int) -> list:
+    """``(a1, a2)`` of the factors ``1 + a1 D + a2 D^2`` of :func:`shifted_factors`."""
     wj = sc.omega[j]
     out = []
     for i, wi in enumerate(sc.omega):
@@ -169,8 +179,51 @@ def shifted_factors(be, sc: Scalars, j: int) -> list[Callable]:
             delta = lj * lj + two_zw * lj + wi * wi
             a1 = (2 * lj + two_zw) / (sc.T * delta)
         a2 = 1 / (sc.T * sc.T * delta)
-        out.append(lambda p, a1=a1, a2=a2: _apply(be, p, a1, a2))
+        out.append((a1, a2))
     return out
+
+
+def _product_apply(be, p, pairs: list):
+    """``prod_i (1 + a1_i D + a2_i D^2) p`` for the pairs ``(a1_i, a2_i)``.
+
+    In ball arithmetic (a backend with ``flint``) the operator is composed first, as the
+    polynomial ``q(z) = prod_i (1 + a1_i z + a2_i z^2)`` (a product tree of ``acb_poly``),
+    and applied at once: with ``p = sum_m c_m tau^m`` and ``S_m = m! c_m``,
+    ``(q(D) p)_n = (1/n!) sum_k q_k S_{n+k}``, the coefficients ``d - n`` of the product of
+    ``q`` with the reversed ``S`` (``d = deg p``; ``D^k p = 0`` for ``k > d``). Two
+    polynomial products per mode instead of ``2 N`` passes over ``p``; the balls carry the
+    rounding as before. Elsewhere the factors are applied one by one.
+    """
+    flint = getattr(be, "flint", None)
+    if flint is None or not pairs:
+        for a1, a2 in pairs:
+            p = _apply(be, p, a1, a2)
+        return p
+    d = p.degree()
+    if d < 0:
+        return p
+    real = isinstance(p, flint.arb_poly) and all(
+        isinstance(a2, flint.arb) and (a1 is None or isinstance(a1, flint.arb)) for a1, a2 in pairs
+    )
+    kind = flint.arb_poly if real else flint.acb_poly
+    zero = flint.arb(0) if real else flint.acb(0)
+    layer = [kind([1, zero if a1 is None else a1, a2]) for a1, a2 in pairs]
+    while len(layer) > 1:  # product tree
+        nxt = [layer[i] * layer[i + 1] for i in range(0, len(layer) - 1, 2)]
+        if len(layer) % 2:
+            nxt.append(layer[-1])
+        layer = nxt
+    q = layer[0]
+    if q.degree() > d:
+        q = q.truncate(d + 1) if hasattr(q, "truncate") else kind(q.coeffs()[: d + 1])
+    coeffs = p.coeffs()
+    fact = [flint.fmpz(1)]
+    for m in range(1, d + 1):
+        fact.append(fact[-1] * m)
+    rev = kind([coeffs[d - i] * fact[d - i] for i in range(d + 1)])
+    prod = (q * rev).coeffs()
+    prod += [zero] * (d + 1 - len(prod))
+    return kind([prod[d - n] / fact[n] for n in range(d + 1)])
 
 
 def _delta(sc: Scalars, k: int, j: int):
@@ -204,8 +257,7 @@ def _L(be, sc, j, p):
 
 def rigid_control(be, sc: Scalars, p):
     """``v = D^2 F(D) p`` for a real polynomial ``p`` (the whole flat output, or ``s r``)."""
-    for f in rigid_factors(be, sc):
-        p = f(p)
+    p = _product_apply(be, p, _rigid_pairs(sc))
     return _dt(be, sc, _dt(be, sc, p))
 
 
@@ -228,9 +280,7 @@ def modal_control(be, sc: Scalars, j: int, s):
 
     ``g = chat_j P(D + i w_j) s = -(D + i w_j)^2 L_j Q_j s / (w_j^3 b_j)``.
     """
-    q = s
-    for f in shifted_factors(be, sc, j):
-        q = f(q)
+    q = _product_apply(be, s, _shifted_pairs(sc, j))
     g = _shift(be, sc, j, _shift(be, sc, j, _L(be, sc, j, q)))
     wj = sc.omega[j]
     if sc.lam is None:
