@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import hubbeam.piecewise as pw
-from hubbeam import Beam, HubBeam, PrecisionError, rest_to_rest, steer
+from hubbeam import Beam, HubBeam, PrecisionError, steer
 from hubbeam.flat import ModalSeries
 
 BEAM = Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5, hub_inertia=0.3)
@@ -51,7 +51,7 @@ def _size(series: ModalSeries) -> float:
 
 @pytest.mark.parametrize("kind", ["rest", "vibrating"])
 def test_reexpansion_matches_the_series_to_rounding(kind):
-    model = HubBeam(BEAM, 12)
+    model = HubBeam(BEAM, 16)
     x1 = model.state(1.0)
     x0 = model.state(0.0) if kind == "rest" else _vibrating(model)
     m = steer(model, x0, x1, 0.0, 1.5)
@@ -87,8 +87,12 @@ def test_the_lookup_finds_the_panel_of_every_time():
     assert np.all(np.abs(x) <= 1.0)
 
 
-def test_a_low_degree_polynomial_is_not_reexpanded():
-    m = rest_to_rest(HubBeam(BEAM, 2), 1.0, 1.0)
+@pytest.mark.parametrize("kind", ["rest", "vibrating"])
+def test_a_low_degree_series_is_not_reexpanded(kind):
+    """Where the direct evaluation is cheap it is kept, and it is the plan's control."""
+    model = HubBeam(BEAM, 2)
+    x0 = model.state(0.0) if kind == "rest" else _vibrating(model)
+    m = steer(model, x0, model.state(1.0), 0.0, 1.0)
     assert m._control.piecewise is None
     t = np.linspace(0.0, 1.0, 7)
     assert np.array_equal(m.control(t), m._control(t)[0])
@@ -124,7 +128,7 @@ def test_a_wrong_reexpansion_is_refused(monkeypatch, kind):
         return pw.PiecewiseChebyshev(p.edges, 1.01 * p.coef, p.tail, p.mid, p.half, p.lut)
 
     monkeypatch.setattr(pw, "reexpand", wrong)
-    model = HubBeam(BEAM, 12)
+    model = HubBeam(BEAM, 16)
     x0 = model.state(0.0) if kind == "rest" else _vibrating(model)
     with pytest.raises(PrecisionError, match="does not meet"):
         steer(model, x0, model.state(1.0), 0.0, 2.0)

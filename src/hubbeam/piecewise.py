@@ -232,6 +232,8 @@ def reexpand(series, column: int = 0) -> PiecewiseChebyshev | None:
         return None
     degree = series.rigid.shape[0] - 1
     modal = series.modal is not None and series.modal.shape[1] > 0
+    if not _pays(degree, series.modal.shape[1] if modal else 0):
+        return None
     try:
         if modal:
             built = _modal_panels(series, column, t0, t1, degree)
@@ -253,6 +255,23 @@ def reexpand(series, column: int = 0) -> PiecewiseChebyshev | None:
         if arr is not None:
             arr.setflags(write=False)
     return PiecewiseChebyshev(edges, coef, tail, mid, half, lut)
+
+
+#: Work per point (in multiply-adds, roughly) above which the re-expansion pays: measured
+#: on the plans of benchmarks/bench_speed.py, where the simulator evaluates the control at
+#: a few times more points than the re-expansion samples it, at about 4 ``m`` operations a
+#: point against ``3 d`` (a polynomial of degree ``d``) or ``(2 N + 1)(d + 1) / 2 + 40 N +
+#: 2 d`` (with ``N`` oscillating parts) for the direct evaluation.
+_DIRECT_WORK_POLYNOMIAL = 190
+_DIRECT_WORK_MODAL = 600
+
+
+def _pays(degree: int, n_modes: int) -> bool:
+    """Whether the direct evaluation costs enough per point for the re-expansion to pay."""
+    if n_modes == 0:
+        return 3 * degree > _DIRECT_WORK_POLYNOMIAL
+    work = (2 * n_modes + 1) * (degree + 1) / 2 + 40 * n_modes + 2 * degree
+    return work > _DIRECT_WORK_MODAL
 
 
 def _polynomial_panels(series, column: int, t0: float, t1: float, degree: int):
