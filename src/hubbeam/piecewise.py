@@ -9,13 +9,23 @@ the series once per plan at the Chebyshev points of every panel and keeps the in
 Panels. The local "phase rate" of the control is at most ``w_max + d_max`` (the fastest
 oscillating part and its decay) plus, for a polynomial of degree ``d`` in
 ``x = 2 tau - 1``, ``d / sqrt(1 - x^2)`` per unit of ``x`` (``T_d(cos theta) = cos(d theta)``).
-The panels equidistribute its integral ``Phi(x) = (w_max + d_max) T (x + 1)/2 +
-d (pi - arccos x)``, each sweeping ``2 a`` radians; the degree per panel
-``m = 1.05 a + 8 a^(1/3) + 16`` is where the Chebyshev coefficients ``2 J_k(a)`` of
+A polynomial alone gets panels that equidistribute its phase ``d (pi - arccos x)``, each
+sweeping ``2 a`` radians; a series with oscillating parts gets equal panels sweeping
+``2 a`` radians of the fastest part, their degree raised for the polynomial's phase on the
+end panels, where it is largest. The degree per panel for a half swing ``a``,
+``m = 1.05 a + 8 a^(1/3) + 16``, is where the Chebyshev coefficients ``2 J_k(a)`` of
 ``e^{i a x}`` on ``[-1, 1]`` have fallen below ``1e-17`` (checked for ``a`` in 4..64), with
 a margin for the polynomial factors. The largest of the last four coefficients over all
 panels is measured (:attr:`PiecewiseChebyshev.tail`); above ``1e-12`` of the largest
-coefficient the re-expansion is not used.
+coefficient the re-expansion is not used, nor where the direct evaluation is cheap (low
+degree, few oscillating parts: :func:`_pays`).
+
+Samples. Values at the Chebyshev points are formed as accurately as the direct evaluation
+forms them: the points ``mid + h x_l`` are represented exactly (two-product, two-sum) and
+the value moved to them with the interpolant's derivative, or, with oscillating parts, the
+phase is factored exactly as ``e^{i w (mid - t0)} e^{i w h x_l}`` (the first reduced mod
+``2 pi`` like the direct evaluation, the second in double-double) and the polynomial parts
+come from their own re-expansion on a few panels of ``x``.
 
 The evaluator is *the* control of a plan that uses it: :class:`hubbeam.Maneuver` returns it
 and the independent simulator verifies it (so a wrong evaluator is refused like a wrong
