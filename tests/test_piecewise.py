@@ -140,3 +140,24 @@ def test_rounding_noise_is_measured_against_longdouble():
     noise = p.rounding_noise()
     peak = np.max(np.abs(p(np.linspace(0.0, 2.0, 1001))))
     assert 0.0 <= noise <= 1e-14 * peak
+
+
+def test_a_damped_plan_is_reexpanded_to_rounding():
+    beam = Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5, hub_inertia=1.0, damping=0.02)
+    model = HubBeam(beam, 10)
+    m = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)
+    series = m._control
+    assert series.decay is not None
+    p = series.piecewise
+    assert p is not None
+    t = np.linspace(0.0, 2.0, 4001)
+    assert np.max(np.abs(p(t) - series(t)[0])) <= 1e-14 * _size(series)
+
+
+def test_panels_too_short_for_the_clock_are_not_built():
+    """Far from t = 0, float64 times cannot resolve short panels: the direct evaluation."""
+    model = HubBeam(BEAM, 10)
+    s = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)._control
+    assert s.piecewise is not None
+    far = ModalSeries(1e9, 1e9 + 2.0, s.rigid, s.modal, s.omega)
+    assert far.piecewise is None

@@ -50,6 +50,9 @@ HALF_SWING_POLYNOMIAL = 6.0
 MAX_TAIL = 1e-12
 #: Most panels built (beyond, the direct evaluation is used).
 MAX_PANELS = 200_000
+#: Shortest accepted panel half width relative to ``max(|t0|, |t1|)`` (below, float64
+#: times resolve a panel in fewer than about a million steps).
+MIN_RELATIVE_HALF = 2.0**-32
 #: Points per chunk of the evaluation.
 _CHUNK = 4096
 
@@ -256,6 +259,8 @@ def reexpand(series, column: int = 0) -> PiecewiseChebyshev | None:
     edges, mid, half, coef = built
     if not np.all(np.isfinite(coef)):
         return None
+    if float(np.min(half)) < MIN_RELATIVE_HALF * max(abs(t0), abs(t1)):
+        return None  # panels too short for float64 times this far from 0
     scale = float(np.max(np.abs(coef)))
     tail = float(np.max(np.abs(coef[:, -4:])))
     if scale > 0.0 and tail > MAX_TAIL * scale:
