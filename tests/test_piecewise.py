@@ -84,7 +84,7 @@ def test_the_lookup_finds_the_panel_of_every_time():
     idx, x = p._local(t)
     ref = np.clip(np.searchsorted(e, t, side="right") - 1, 0, e.size - 2)
     assert np.array_equal(idx, ref)
-    assert np.all(np.abs(x) <= 1.0)
+    assert np.all(np.abs(x) <= 1.0 + 1e-12)
 
 
 @pytest.mark.parametrize("kind", ["rest", "vibrating"])

@@ -43,8 +43,10 @@ import numpy as np
 __all__ = ["PiecewiseChebyshev", "reexpand"]
 
 #: Half the phase (radians) swept on one panel for a control with oscillating parts, and
-#: for a polynomial alone (whose samples are cheap, so shorter panels of lower degree).
-HALF_SWING_MODAL = 24.0
+#: for a polynomial alone. Longer panels would need fewer samples, but their higher degree
+#: rounds more: at 12 the float64 evaluation noise of the re-expansion stays below that of
+#: the direct evaluation on the plans of benchmarks/bench_steer.py (at 24 it does not).
+HALF_SWING_MODAL = 12.0
 HALF_SWING_POLYNOMIAL = 6.0
 #: Largest accepted ``tail / max |coefficient|``.
 MAX_TAIL = 1e-12
@@ -53,6 +55,8 @@ MAX_PANELS = 200_000
 #: Shortest accepted panel half width relative to ``max(|t0|, |t1|)`` (below, float64
 #: times resolve a panel in fewer than about a million steps).
 MIN_RELATIVE_HALF = 2.0**-32
+#: How far beyond ``[-1, 1]`` the local variable may reach (times on panel edges).
+_REACH = 1.0 + 1e-9
 #: Points per chunk of the evaluation.
 _CHUNK = 4096
 
@@ -152,7 +156,9 @@ class PiecewiseChebyshev:
             idx -= t < e[idx]
         np.clip(idx, 0, e.size - 2, out=idx)
         x = (t - self.mid[idx]) / self.half[idx]
-        np.clip(x, -1.0, 1.0, out=x)
+        # a time on a panel edge lands a few 1e-14 outside [-1, 1] (the float64 edges and
+        # centres do not bisect exactly): evaluated there, not moved to the edge
+        np.clip(x, -_REACH, _REACH, out=x)
         return idx, x
 
     @property
@@ -207,7 +213,8 @@ class PiecewiseChebyshev:
         if np.finfo(ld).eps >= np.finfo(float).eps:  # pragma: no cover - no extended type
             return float(4 * np.finfo(float).eps * np.max(np.sum(np.abs(self.coef), axis=1)))
         idx = np.clip(np.searchsorted(self.edges, t, side="right") - 1, 0, self.mid.size - 1)
-        x = np.clip((t.astype(ld) - self.mid[idx].astype(ld)) / self.half[idx].astype(ld), -1, 1)
+        x = (t.astype(ld) - self.mid[idx].astype(ld)) / self.half[idx].astype(ld)
+        x = np.clip(x, -_REACH, _REACH)
         g = self.coef[idx].astype(ld)
         m1 = g.shape[1]
         acc = g[:, 0] + (g[:, 1] * x if m1 > 1 else 0)
