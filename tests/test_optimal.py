@@ -287,3 +287,107 @@ def test_prepare_uses_the_problem_given():
     assert plan.degree(2) == 40 and plan.s_points()[0] == 0.0 and plan.s_points()[-1] == 1.0
     m = steer(TWO, x0, x1, 0.0, 2.0, trajectory=plan)
     assert m.verification.passed
+
+
+# -- damped models ------------------------------------------------------------------------------
+
+
+def damped_arm(zeta, n=2, friction=(0.0, 0.0)):
+    import dataclasses
+
+    return HubBeam(dataclasses.replace(lab_arm(), damping=zeta, hub_friction=friction), n)
+
+
+@pytest.mark.parametrize("zeta", [0.005, 0.05])
+def test_damped_model_is_steered_exactly(zeta):
+    """Rest to rest and a vibrating start on the damped model, checked by the simulator."""
+    arm = damped_arm(zeta)
+    m = rest_to_rest(arm, np.pi / 2, 2.0, trajectory=Optimal(truth_modes=4, degree=40))
+    x0, x1 = rest(arm, np.pi / 2)
+    assert np.linalg.norm(sim_final(arm, m, x0) - x1) <= 1e-9 * np.pi / 2
+    assert m.verification.passed
+    xa = arm.state(theta=0.1, rate=0.2, q=[0.01, -0.002], qdot=[0.05, 0.0])
+    xb = arm.state(theta=1.0, rate=0.0, q=[0.0, 0.003], qdot=[-0.02, 0.0])
+    for fam in (Optimal(objective="energy", truth_modes=4, degree=40), Optimal(degree=40)):
+        m = steer(arm, xa, xb, 0.0, 2.0, trajectory=fam)
+        err = np.linalg.norm(sim_final(arm, m, xa) - xb)
+        assert err <= 1e-9 * max(np.linalg.norm(xa), np.linalg.norm(xb))
+
+
+def test_damped_torque_limit_holds_on_the_damped_truth():
+    """The torque with damping (2 zeta eta terms) and viscous hub friction, simulated."""
+    arm = damped_arm(0.05, friction=(0.015, 0.0))
+    truth = HubBeam(arm.beam, 5)
+    free = rest_to_rest(arm, np.pi / 2, 2.0, trajectory=Optimal(truth_modes=5, degree=40))
+    t, x = truth_state(arm, truth, free)
+    limit = 0.9 * float(np.max(np.abs(truth.torque(free.control(t), x))))
+    fam = Optimal(objective="energy", max_torque=limit, truth_modes=5, degree=40)
+    m = rest_to_rest(arm, np.pi / 2, 2.0, trajectory=fam)
+    t, x = truth_state(arm, truth, m)
+    assert np.max(np.abs(truth.torque(m.control(t), x))) <= limit
+    x0, x1 = rest(arm, np.pi / 2)
+    assert np.linalg.norm(sim_final(arm, m, x0) - x1) <= 1e-9 * np.pi / 2
+
+
+def test_damped_residual_kernel_matches_the_simulator():
+    """The optimizer's residual of a member on the damped truth against the simulator's
+    (hubbeam.sensitivity), for several frequency errors; and the residual optimum."""
+    from hubbeam.optimal import _build_maps
+    from hubbeam.sensitivity import sensitivity
+
+    arm = damped_arm(0.05)
+    plain = rest_to_rest(arm, np.pi / 2, 2.0, trajectory=Optimal(truth_modes=5, degree=40))
+    x0, x1 = rest(arm, np.pi / 2)
+    problem = Problem(arm.omega, arm.b, x0, x1, 0.0, 2.0, arm.zeta)
+    maps = _build_maps(Optimal(truth_modes=5, degree=40), arm, problem)
+    c = np.array(plain.trajectory.s_interior) - maps.s_ref
+    sens = sensitivity(plain, band=0.08, points=5, truth_modes=5)
+    predicted = maps.solution_residual(c, np.asarray(sens.errors))
+    assert np.all(predicted > 0)
+    assert np.allclose(predicted, sens.residual_energy, rtol=1e-6, atol=0)
+    quiet = rest_to_rest(
+        arm, np.pi / 2, 2.0, trajectory=Optimal(objective="residual", truth_modes=5, degree=40)
+    )
+    s_quiet = sensitivity(quiet, band=0.0, points=1, truth_modes=5)
+    s_plain = sensitivity(plain, band=0.0, points=1, truth_modes=5)
+    assert s_quiet.worst_residual_energy < 1e-6 * s_plain.worst_residual_energy
+    assert np.linalg.norm(sim_final(arm, quiet, x0) - x1) <= 1e-9 * np.pi / 2
+
+
+def test_damped_robust_band_meets_its_bound():
+    from hubbeam.sensitivity import sensitivity
+
+    arm = damped_arm(0.02)
+    plain = rest_to_rest(arm, np.pi / 2, 2.0, trajectory=Optimal(truth_modes=5, degree=50))
+    fam = Optimal(robust=0.1, max_residual_energy=1e-8, truth_modes=5, degree=50)
+    robust = rest_to_rest(arm, np.pi / 2, 2.0, trajectory=fam)
+    s_plain = sensitivity(plain, band=0.1, points=61, truth_modes=5)
+    s_rob = sensitivity(robust, band=0.1, points=61, truth_modes=5)
+    assert s_rob.worst_residual_energy <= 1e-8
+    assert s_rob.worst_residual_energy < 1e-3 * s_plain.worst_residual_energy
+    assert robust.trajectory.report.worst_residual_energy <= 1e-8
+
+
+def test_fourier_with_a_decaying_complex_argument():
+    """Both branches (Gauss-Legendre, integration by parts) for complex ``a`` with
+    ``Im a >= 0``, against the lower incomplete gamma function (mpmath)."""
+    from hubbeam.optimal import _fourier
+
+    K = 6
+    P = np.zeros((1, K + 1))
+    P[0, K] = 1.0  # Bernstein points of tau^6
+    for a in (3.0 + 2.0j, 40.0 + 30.0j, 900.0 + 50.0j, 1e4j, 2e3 + 1e3j):
+        exact = e_poly(1j * a, K)
+        got = _fourier(np.array([a]), P)[0, 0]
+        assert abs(got - exact) <= 1e-12 * abs(exact)
+    with pytest.raises(ValueError, match="Im a"):
+        _fourier(np.array([1.0 - 1.0j]), P)
+
+
+def e_poly(z, k):
+    """``int_0^1 e^{z t} t^k dt = (-z)^-(k+1) gamma(k + 1, -z)`` (lower incomplete gamma)."""
+    import mpmath
+
+    with mpmath.workdps(40):
+        zz = mpmath.mpc(z.real, z.imag)
+        return complex(mpmath.gammainc(k + 1, 0, -zz) / (-zz) ** (k + 1))

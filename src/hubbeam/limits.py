@@ -351,7 +351,7 @@ def _fastest_optimal(
             x1 = np.zeros(model.n_states)
             x1[0] = angle
             value = least_scaled_peak(
-                search, model, Problem(model.omega, model.b, x0, x1, 0.0, duration)
+                search, model, Problem(model.omega, model.b, x0, x1, 0.0, duration, model.zeta)
             )
             known[duration] = min(value, 11.0) - 1.0
         return known[duration]

@@ -512,8 +512,19 @@ def _fourier(a: np.ndarray, P: np.ndarray) -> np.ndarray:
     above, the exact integration by parts ``sum_k (-1)^k (e^{ia} P^(k)(1) - P^(k)(0)) /
     (ia)^(k+1)`` with endpoint derivatives from forward differences of the control points
     (each term at most ``3^-k`` of the first: no cancellation).
+
+    ``a`` may be complex with ``Im a >= 0`` (a kernel that decays along ``tau``, as a damped
+    mode's; :func:`_exp_integral` arranges it): both branches then hold as they stand. The
+    integration by parts is an identity for any ``a != 0``, and its term bound uses only
+    ``|e^{ia}| <= 1`` and ``|ia| = |a|``; the Gauss-Legendre rule integrates ``e^{i a tau}
+    P(tau)``, an entire function, to rounding with the node count set by ``|a|`` (on the
+    Bernstein ellipse ``|e^{i a tau}|`` grows no faster for complex ``a`` than for real
+    ``a`` of the same modulus).
     """
-    a = np.asarray(a, dtype=float).ravel()
+    a = np.asarray(a)
+    a = a.astype(complex if np.iscomplexobj(a) else float).ravel()
+    if np.iscomplexobj(a) and np.any(a.imag < 0.0):
+        raise ValueError("_fourier needs Im a >= 0 (a non-growing kernel)")
     P = np.atleast_2d(P)
     K = P.shape[-1] - 1
     out = np.zeros((a.size, P.shape[0]), dtype=complex)
@@ -630,7 +641,7 @@ def _column_polys(problem: Problem, K: int, m: int, with_p: bool, need_state: bo
     ``rigid_x`` (2N+2, rows, K+1), ``modal_x[j]`` (2N+2, rows, K+1) or ``None``.
     """
     be = Float64Backend(K)
-    sc = flat.scalars(be, problem.omega, problem.b, problem.T)
+    sc = flat.scalars(be, problem.omega, problem.b, problem.T, problem.zeta)
     n = problem.n_modes
     K_s = K - 1
     n_s = K_s + 1 - 2 * m
@@ -639,9 +650,7 @@ def _column_polys(problem: Problem, K: int, m: int, with_p: bool, need_state: bo
     S[0, m : K_s + 1 - m] = _ref_interior(K_s, m)
     S[0, K_s + 1 - m :] = 1.0
     S[1:, m : K_s + 1 - m] = np.eye(n_s)
-    x0, x1, T = problem.x0, problem.x1, problem.T
-    r0 = x1[0] - x1[1] * T - x0[0]
-    r1 = (x1[1] - x0[1]) * T
+    r0, r1 = _rigid_line(problem)
     sr = bz.multiply_linear(S, r0, r1)
     s_fit = bz.elevate(S)
     if n_p:
@@ -661,20 +670,51 @@ def _column_polys(problem: Problem, K: int, m: int, with_p: bool, need_state: bo
     return rigid_v, modal_v, rigid_x, modal_x, active, n_s, n_p
 
 
-def _eval_polys(rigid: np.ndarray, modal: dict, e: np.ndarray, problem: Problem, t: np.ndarray):
-    """Values at times ``t`` of ``R(tau) + Re sum_j E_j e^{i w_j (t - t0)} G_j(tau)``.
+def _rigid_line(problem: Problem) -> tuple[float, float]:
+    """``(r0, r1)``: the rigid part ``r0 + r1 tau`` of ``Y_b - Y_a`` (as
+    :func:`hubbeam.trajectory.blend_parts`: with damping the rigid flat output of a coasting
+    hub is ``theta - F'(0) theta'``, ``F'(0) = sum_j 2 zeta_j / omega_j``)."""
+    x0, x1, T = problem.x0, problem.x1, problem.T
+    r0 = x1[0] - x1[1] * T - x0[0]
+    if problem.damped:
+        f1 = float(np.sum(2.0 * np.asarray(problem.zeta) / problem.omega))
+        r0 = r0 - f1 * (x1[1] - x0[1])
+    return r0, (x1[1] - x0[1]) * T
 
+
+def _eval_polys(rigid: np.ndarray, modal: dict, e: np.ndarray, problem: Problem, t: np.ndarray):
+    """Values at times ``t`` of ``R(tau) + Re sum_j E_j e^{lambda_j (t - t0)} G_j(tau)``.
+
+    ``lambda_j = i w_j`` without damping, ``-zeta_j w_j + i w_j sqrt(1 - zeta_j^2)`` with it
+    (the phase of :class:`hubbeam.flat.ModalSeries`, which evaluates the plan).
     ``rigid``: (..., rows, K+1); returns (..., len(t), rows).
     """
     K = rigid.shape[-1] - 1
     tau = (t - problem.t0) / problem.T
     B = bz.basis_matrix(K, tau)  # (nt, K+1)
     out = np.einsum("tk,...rk->...tr", B, rigid)
+    lam = problem.exponents if problem.damped else None
     for j, g in modal.items():
-        ph = e[j] * np.exp(1j * problem.omega[j] * (t - problem.t0))
+        if lam is None:
+            ph = e[j] * np.exp(1j * problem.omega[j] * (t - problem.t0))
+        else:
+            ph = e[j] * np.exp(lam[j] * (t - problem.t0))
         vals = np.einsum("tk,...rk->...tr", B, g)
         out = out + (ph[:, None] * vals).real
     return out
+
+
+def _eval_derivative(rigid, modal, e, problem: Problem, t: np.ndarray, order: int):
+    """The ``order``-th time derivative of :func:`_eval_polys`'s function, by
+    ``D [e^{lambda (t - t0)} G(tau)] = e^{lambda (t - t0)} (lambda G + G'/T)`` (degrees kept
+    by elevation)."""
+    lam = problem.exponents
+    T = problem.T
+    r, g = rigid, dict(modal)
+    for _ in range(order):
+        r = bz.derivative_same_degree(r) / T
+        g = {j: lam[j] * gj + bz.derivative_same_degree(gj) / T for j, gj in g.items()}
+    return _eval_polys(r, g, e, problem, t)
 
 
 def _need(opt: Optimal) -> set:
@@ -769,25 +809,35 @@ def _build_maps(opt: Optimal, model: HubBeam, problem: Problem, grid_factor: int
         # xs: (2N+2, nt, rows); add the free motion through x0 to the reference
         from .trajectory import free_motion
 
-        fm = free_motion(problem.omega, x0, problem.t0, edges)
+        fm = free_motion(problem.omega, x0, problem.t0, edges, problem.zeta)
         xs[:, :, 0] += fm
         xi_model = xs[2::2]  # (N, nt, rows)
+        eta_model = xs[3::2]
+        damped = truth.is_damped
+        zt = np.asarray(truth.zeta, dtype=float)
         # forced response of the dynamic extra truth modes by cumulative quadrature
         xi_dyn = np.zeros((dyn.size, G + 1, v_grid.shape[1]))
-        for pos, k in enumerate(dyn):
+        eta_dyn = np.zeros_like(xi_dyn) if damped else None
+        if damped and dyn.size:
+            xi_dyn, eta_dyn = _damped_forced(truth, dyn, edges, nodes, weights, v_nodes)
+        for pos, k in enumerate([] if damped else dyn):
             wk = truth.omega[k]
             ph = (np.exp(1j * wk * (nodes - problem.t0)) * weights).reshape(G, 8)
             part = np.einsum("gq,gqr->gr", ph, v_nodes.reshape(G, 8, -1))
             cum = np.concatenate([np.zeros((1, part.shape[1])), np.cumsum(part, axis=0)])
             z = 1j * truth.b[k] * np.exp(-1j * wk * (edges - problem.t0))[:, None] * cum
             xi_dyn[pos] = z.real
-        vpp = None
+        vpp = vp = None
         if qs.size and not general:
-            d2 = bz.derivative(bz.derivative(rigid_v)) / T**2
-            vpp = _eval_polys(d2, {}, e, problem, edges)
-        elif qs.size:
-            vpp = np.zeros_like(v_grid)
-        bq, wq = truth.b[qs], truth.omega[qs]
+            d1 = bz.derivative(rigid_v) / T
+            vp = _eval_polys(d1, {}, e, problem, edges)
+            vpp = _eval_polys(bz.derivative(d1) / T, {}, e, problem, edges)
+        elif qs.size and damped:  # v' and v'' of the oscillating control (its modal parts)
+            vp = _eval_derivative(rigid_v, modal_v, e, problem, edges, 1)
+            vpp = _eval_derivative(rigid_v, modal_v, e, problem, edges, 2)
+        elif qs.size:  # general data: the quasi-static share keeps v alone
+            vpp = vp = np.zeros_like(v_grid)
+        bq, wq, zq = truth.b[qs], truth.omega[qs], zt[qs]
         if "torque" in need:
             jr = truth.rigid_inertia
             if jr is None:
@@ -798,6 +848,14 @@ def _build_maps(opt: Optimal, model: HubBeam, problem: Problem, grid_factor: int
             coup = truth.rho * truth.b * truth.omega
             tq = jr * v_grid + np.einsum("j,jtr->tr", coup[:n], xi_model)
             tq = tq + np.einsum("j,jtr->tr", coup[dyn], xi_dyn)
+            if damped:  # rho b omega 2 zeta eta (HubBeam.torque); its quasi-static share
+                # cancels: xi + 2 zeta eta = (b/omega)(v - v''/omega^2) + O(D^3)
+                cd = 2.0 * zt * coup
+                tq = tq + np.einsum("j,jtr->tr", cd[:n], eta_model)
+                tq = tq + np.einsum("j,jtr->tr", cd[dyn], eta_dyn)
+            viscous = float(truth.hub_friction[0]) if truth.hub_friction else 0.0
+            if viscous:  # c_v theta' (Coulomb friction is left to the dense check)
+                tq = tq + viscous * xs[1]
             if qs.size:
                 tq = tq + truth.rho * np.sum(bq**2) * v_grid
                 tq = tq - truth.rho * np.sum(bq**2 / wq**2) * vpp
@@ -816,10 +874,12 @@ def _build_maps(opt: Optimal, model: HubBeam, problem: Problem, grid_factor: int
             gq = gain / truth.omega  # multiplies xi
             q = np.einsum("j,jtr->tr", gq[:n], xi_model)
             q = q + np.einsum("j,jtr->tr", gq[dyn], xi_dyn)
-            if qs.size:
+            if qs.size:  # xi = (b/w)(v - 2 zeta v'/w + (4 zeta^2 - 1) v''/w^2) + O(D^3)
                 c0 = np.sum(gq[qs] * bq / wq)
-                c2 = np.sum(gq[qs] * bq / wq**3)
+                c2 = np.sum(gq[qs] * bq * (1.0 - 4.0 * zq**2) / wq**3)
                 q = q + c0 * v_grid - c2 * vpp
+                if damped:
+                    q = q - np.sum(gq[qs] * bq * 2.0 * zq / wq**2) * vp
             outputs[name] = (q[:, 0], q[:, 1:])
     if general:
         q_nodes, q_weights = nodes, weights
@@ -853,9 +913,45 @@ def _build_maps(opt: Optimal, model: HubBeam, problem: Problem, grid_factor: int
     )
 
 
+def _damped_forced(truth, dyn, edges, nodes, weights, v_nodes):
+    """``(xi, eta)`` of the damped truth modes ``dyn`` at ``edges`` under ``v_nodes`` (8
+    Gauss nodes per interval, rows of columns), from rest at ``edges[0]``.
+
+    In :func:`_sim_coordinate`'s ``w`` (``w' = mu w + i b v``) interval by interval:
+    ``w(t_{g+1}) = e^{mu h_g} w(t_g) + i b sum_q w_q e^{mu (t_{g+1} - s_q)} v(s_q)``, every
+    factor at most 1 in modulus (a cumulative sum of ``e^{-mu s}`` would grow like
+    ``e^{zeta w T}``).
+    """
+    G = edges.size - 1
+    rows = v_nodes.shape[-1]
+    vn = v_nodes.reshape(G, 8, rows)
+    zeta = np.asarray(truth.zeta, dtype=float)[dyn]
+    w = truth.omega[dyn]
+    mu = -(zeta * w) - 1j * (w * np.sqrt(1.0 - zeta * zeta))  # (D,)
+    lag = (edges[1:, None] - nodes.reshape(G, 8)) * 1.0  # (G, 8)
+    with np.errstate(under="ignore"):
+        ker = np.exp(mu[:, None, None] * lag[None]) * weights.reshape(G, 8)[None]  # (D, G, 8)
+        step = np.exp(mu[:, None] * np.diff(edges)[None, :])  # (D, G)
+    part = 1j * truth.b[dyn][:, None, None] * np.einsum("dgq,gqr->dgr", ker, vn)
+    cur = np.zeros((dyn.size, rows), dtype=complex)
+    out = np.zeros((dyn.size, G + 1, rows), dtype=complex)
+    for g in range(G):
+        cur = step[:, g, None] * cur + part[:, g]
+        out[:, g + 1] = cur
+    z = _state_of(zeta[:, None, None], out)
+    return z.real, z.imag
+
+
 def _residual_maps(problem, truth, rigid_v, modal_v, e, band):
     """``z_k(t1) - z_k^1`` for every truth mode and band error: (n_e, M, rows) complex, the
-    reference in column 0 (with the free motion and the target), the free columns after."""
+    reference in column 0 (with the free motion and the target), the free columns after.
+
+    ``z = xi + i eta``, so that ``rho/2 |z_k(t1) - z_k^1|^2`` is mode ``k``'s residual energy
+    (as :func:`hubbeam.sensitivity.sensitivity` measures it); damped truths:
+    :func:`_damped_residual_maps`.
+    """
+    if problem.damped or truth.is_damped:
+        return _damped_residual_maps(problem, truth, rigid_v, modal_v, e, band)
     T = problem.T
     M = truth.n_modes
     n = problem.n_modes
@@ -878,6 +974,87 @@ def _residual_maps(problem, truth, rigid_v, modal_v, e, band):
     z1[:n] = problem.x1[2::2] + 1j * problem.x1[3::2]
     z[:, :, 0] += ph * z0[None, :] - z1[None, :]
     return z
+
+
+def _sim_coordinate(zeta: np.ndarray, xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    """``w = (s + i zeta) xi + i eta``, ``s = sqrt(1 - zeta^2)``: the damped mode's complex
+    coordinate with ``w' = mu w + i b v``, ``mu = -zeta w - i w s`` (docs/theory.md 12.4)."""
+    return (np.sqrt(1.0 - zeta * zeta) + 1j * zeta) * xi + 1j * eta
+
+
+def _state_of(zeta: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``xi + i eta`` from :func:`_sim_coordinate`'s ``w`` (real-linear: ``xi = Re w / s``,
+    ``eta = Im w - zeta xi``); the identity without damping. Broadcasts ``zeta`` on the
+    leading axes of ``w``."""
+    xi = w.real / np.sqrt(1.0 - zeta * zeta)
+    return xi + 1j * (w.imag - zeta * xi)
+
+
+def _exp_integral(c0: np.ndarray, alpha: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """``e^{c0} int_0^1 e^{alpha tau} P(tau) dtau`` for ``Re c0 <= 0`` and
+    ``Re (c0 + alpha) <= 0``, shape (alpha, rows).
+
+    The integral is taken in the direction in which its kernel does not grow: as it stands
+    when ``Re alpha <= 0`` (``_fourier(-i alpha)``), else with ``u = 1 - tau`` and the
+    reversed control points, ``e^{c0 + alpha} int_0^1 e^{-alpha u} P(1 - u) du``. Either
+    way the prefactor and the kernel are at most 1 in modulus: nothing overflows, and a
+    factor that underflows multiplies a bounded integral.
+    """
+    c0 = np.broadcast_to(np.asarray(c0, dtype=complex), np.shape(alpha)).ravel()
+    alpha = np.asarray(alpha, dtype=complex).ravel()
+    P = np.atleast_2d(P)
+    out = np.empty((alpha.size, P.shape[0]), dtype=complex)
+    fwd = alpha.real <= 0.0
+    i = np.flatnonzero(fwd)
+    if i.size:
+        out[i] = np.exp(c0[i])[:, None] * _fourier(-1j * alpha[i], P)
+    i = np.flatnonzero(~fwd)
+    if i.size:
+        with np.errstate(under="ignore"):
+            pre = np.exp(c0[i] + alpha[i])
+        out[i] = pre[:, None] * _fourier(1j * alpha[i], P[:, ::-1])
+    return out
+
+
+def _damped_residual_maps(problem, truth, rigid_v, modal_v, e, band):
+    """:func:`_residual_maps` for a damped truth (each ratio ``zeta_k`` kept over the band).
+
+    In :func:`_sim_coordinate`'s ``w_k`` (the simulator's variable) a mode of frequency
+    ``w' = omega_k (1 + e)`` obeys ``w' = mu w + i b v`` with ``mu = -zeta w' - i w' s``:
+
+        w(t1) = e^{mu T} w(t0) + i b T int_0^1 e^{mu T (1 - tau)} v(tau) dtau,
+
+    and ``v = R + Re sum_j E_j e^{lambda_j T tau} G_j`` (the model's exponents ``lambda_j``)
+    makes the integral a sum of :func:`_exp_integral` terms: ``c0 = mu T`` and
+    ``alpha = -mu T`` (rigid part), ``(lambda_j - mu) T`` and ``(conj(lambda_j) - mu) T``
+    (mode ``j``). ``w(t1) - w^1`` is then mapped to ``xi + i eta`` (:func:`_state_of`),
+    column by column (the map is real-linear, so the affine structure is kept).
+    """
+    T = problem.T
+    M = truth.n_modes
+    n = problem.n_modes
+    zeta = np.asarray(truth.zeta, dtype=float)
+    s = np.sqrt(1.0 - zeta * zeta)
+    w = np.outer(1.0 + band, truth.omega)  # (n_e, M)
+    mu = (-(zeta * w) - 1j * (w * s)).ravel() * T
+    acc = _exp_integral(mu, -mu, rigid_v)
+    lam = problem.exponents * T
+    for j, g in modal_v.items():
+        acc = (
+            acc
+            + 0.5 * e[j] * _exp_integral(mu, lam[j] - mu, g)
+            + 0.5 * np.conj(e[j]) * _exp_integral(mu, np.conj(lam[j]) - mu, np.conj(g))
+        )
+    acc = acc.reshape(band.size, M, -1)
+    with np.errstate(under="ignore"):
+        ph = np.exp(mu.reshape(band.size, M))
+    z = 1j * truth.b[None, :, None] * T * acc
+    w0 = np.zeros(M, dtype=complex)
+    w1 = np.zeros(M, dtype=complex)
+    w0[:n] = _sim_coordinate(zeta[:n], problem.x0[2::2], problem.x0[3::2])
+    w1[:n] = _sim_coordinate(zeta[:n], problem.x1[2::2], problem.x1[3::2])
+    z[:, :, 0] += ph * w0[None, :] - w1[None, :]
+    return _state_of(zeta[None, :, None], z)
 
 
 # -- the convex program --------------------------------------------------------------------
@@ -1143,10 +1320,26 @@ def _measured_correction(opt, maps, c, pts):
             memo[key].setflags(write=False)
         return memo[key]
 
+    zeta_all = np.asarray(truth.zeta, dtype=float)
+    zeta = zeta_all[low]
+    damped = problem.damped or truth.is_damped
+    if damped:  # the simulator's coordinate (docs/theory.md 12.4), mapped back below
+        w0 = np.zeros(truth.n_modes, dtype=complex)
+        w1 = np.zeros(truth.n_modes, dtype=complex)
+        w0[:n] = _sim_coordinate(zeta_all[:n], problem.x0[2::2], problem.x0[3::2])
+        w1[:n] = _sim_coordinate(zeta_all[:n], problem.x1[2::2], problem.x1[3::2])
+
     def offset(band):
         wk = np.outer(1.0 + band, truth.omega[low])  # (n_e, L)
-        ph = np.exp(-1j * wk[:, :, None] * (problem.t1 - nodes)[None, None, :])
-        z = 1j * truth.b[low] * (ph @ v) + np.exp(-1j * wk * T) * z0[low] - z1[low]
+        if damped:
+            mu = -(zeta * wk) - 1j * (wk * np.sqrt(1.0 - zeta * zeta))
+            with np.errstate(under="ignore"):
+                ph = np.exp(mu[:, :, None] * (problem.t1 - nodes)[None, None, :])
+                z = 1j * truth.b[low] * (ph @ v) + np.exp(mu * T) * w0[low] - w1[low]
+            z = _state_of(zeta[None, :], z)
+        else:
+            ph = np.exp(-1j * wk[:, :, None] * (problem.t1 - nodes)[None, None, :])
+            z = 1j * truth.b[low] * (ph @ v) + np.exp(-1j * wk * T) * z0[low] - z1[low]
         out = np.zeros((band.size, truth.n_modes), dtype=complex)
         out[:, low] = z - maps.solution_z(c_ref, band)[:, low]
         return out
@@ -1273,11 +1466,10 @@ def _diagnose(opt, maps, limits, cap, T) -> InfeasibleError:
 def _prepare(opt: Optimal, model: HubBeam, problem: Problem) -> OptimalPlan:
     if not isinstance(model, HubBeam):
         raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
-    if model.is_damped:  # its residual and response kernels are those of undamped modes
+    if problem.damped != model.is_damped:
         raise ValueError(
-            "the optimal family does not yet handle modal damping (its response kernels are "
-            "undamped); plan a damped model with the minimal polynomial or the free-motion "
-            "blend (trajectory=FreeMotionBlend(...))"
+            "the problem's damping ratios must be the model's: build it with "
+            "Problem(..., zeta=model.zeta) (hubbeam.steer does)"
         )
     truth = truth_model(model, opt.truth_modes)
     cap = _residual_cap(opt, truth)
