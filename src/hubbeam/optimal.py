@@ -29,6 +29,11 @@ simulator on the truth model and, if a limit is exceeded anywhere, re-solved wit
 limit tightened by the measured excess and a finer grid, until the dense check passes. A
 plan that breaks a limit is never returned (an :class:`InfeasibleError` is raised).
 
+Damped models (modal damping ratios ``zeta_j``) are planned the same way: the columns use
+the damped operators and exponents ``lambda_j`` of :mod:`hubbeam.flat`, the truth keeps the
+beam's damping (the band scales the frequencies and keeps the ratios), and residuals are
+taken through the damped kernel (:func:`_damped_residual_maps`; docs/optimal.md, "Damping").
+
 cvxpy (with its Clarabel solver) is imported only inside :meth:`Optimal.prepare`.
 """
 
