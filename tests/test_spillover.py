@@ -139,3 +139,19 @@ def test_long_slew_spillover_does_not_simulate(monkeypatch):
     sp = spillover(m, 60)
     assert sp.terminal_error_planned < 1e-9
     assert sp.energy_unmodelled < 1e-30
+
+
+def test_damped_truth_matches_the_simulator():
+    """A damped model's spillover (its truth keeps the damping) is the simulated one."""
+    import dataclasses
+
+    from hubbeam import simulate
+
+    model = HubBeam(dataclasses.replace(lab_arm(), damping=0.05), 2)
+    plan = rest_to_rest(model, np.pi / 2, 2.0)
+    sp = spillover(plan, truth_modes=6)
+    truth = HubBeam(model.beam, 6)
+    x = simulate(truth, plan.control, np.zeros(truth.n_states), (plan.t0, plan.t1)).x_final
+    energy = 0.5 * truth.rho * float(np.sum(x[2:] ** 2))
+    assert sp.terminal_error_planned <= 1e-9 * np.pi / 2
+    assert abs(sp.energy - energy) <= 1e-9 * energy

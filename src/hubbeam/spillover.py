@@ -165,11 +165,12 @@ MAX_QUADRATURE_WORK = 2e8
 def polynomial_final_state(maneuver, truth: HubBeam, x0: np.ndarray) -> np.ndarray | None:
     """The state of ``truth`` at ``t1`` under a polynomial plan's control, in closed form
     per mode (module docstring); None if the plan's control is not one polynomial (or the
-    quadrature branch would cost more than :data:`MAX_QUADRATURE_WORK`)."""
+    quadrature branch would cost more than :data:`MAX_QUADRATURE_WORK`, or the truth is
+    damped: the closed form is for undamped modes, the simulator handles damping)."""
     from .numerics import gauss_legendre
 
     c = _chebyshev_control(maneuver)
-    if c is None:
+    if c is None or truth.is_damped:  # the closed form is for undamped modes
         return None
     cheb = np.polynomial.chebyshev
     T = maneuver.t1 - maneuver.t0
