@@ -1360,8 +1360,9 @@ def _solve(opt, maps, limits, objective, cap, band=None) -> _Solution | None:
     exceeds the bound (or, for the residual objective, the optimum) by more than 2% are
     added at the local maxima, and the program is solved again (at most 8 rounds). With a
     residual bound, the member's residual is then measured on its exact control and the
-    program re-solved with the predictions corrected by the difference (at most 3 rounds,
-    :func:`_measured_correction`).
+    program re-solved with the predictions corrected by the difference (at most
+    :data:`CORRECTION_ROUNDS` rounds, :func:`_measured_correction`; from the second round a
+    member still over the bound lowers the aim by its excess).
     """
     Q = _basis(maps)
     rho = maps.truth.rho
@@ -1377,20 +1378,35 @@ def _solve(opt, maps, limits, objective, cap, band=None) -> _Solution | None:
     c, value, pts = out
     if exact:
         bound = 0.5 * rho * cap**2
-        for _ in range(3):
+        aim = cap
+        for k in range(CORRECTION_ROUNDS):
             maps.correction = None
             corr = _measured_correction(opt, maps, c, pts)
             maps.correction = corr
-            if np.max(maps.solution_residual(c, maps.fine_band)) <= bound * 1.05:
+            worst = float(np.max(maps.solution_residual(c, maps.fine_band)))
+            if worst <= bound * 1.05:
                 break
-            out = _exchange(opt, maps, Q, limits, objective, cap, pts, start=c)
+            if k:  # solved on corrected predictions and still over: aim below by the excess
+                aim = aim * math.sqrt(bound / worst)
+            out = _exchange(opt, maps, Q, limits, objective, aim, pts, start=c)
             if out is None:
+                if k:  # the tightened aim is out of reach: keep the member (reported)
+                    break
                 return None
             c, value, pts = out
         maps.correction = None
     if objective == "residual":
         value = 0.5 * rho * value**2
     return _Solution(c=c, value=value, band=pts)
+
+
+#: Rounds of :func:`_measured_correction` in :func:`_solve` (each re-solves with the
+#: predictions corrected by the last member's measured residual; from the second on, a
+#: member still over the bound lowers the program's aim by its excess). Measured, lab arm
+#: N = 10, zeta = 0.02, +-10%, 1e-10 J: the members' residuals were 1.5e-9, 1.66e-10,
+#: 1.25e-10, 1.09e-10 J, and the plan 6.9e-11 J (without the lowered aim the rounds crept
+#: from 1.66e-10 to 1.20e-10 J in eight rounds); undamped, the second round meets it.
+CORRECTION_ROUNDS = 4
 
 
 def _limits(opt: Optimal) -> dict:
@@ -1468,14 +1484,20 @@ def _diagnose(opt, maps, limits, cap, T) -> InfeasibleError:
     )
 
 
+def _check_damping(model: HubBeam, problem: Problem) -> None:
+    """The problem must carry the model's damping ratios (its maps use them)."""
+    zp = np.zeros(problem.n_modes) if problem.zeta is None else np.asarray(problem.zeta, float)
+    if zp.shape != model.zeta.shape or not np.array_equal(zp, model.zeta):
+        raise ValueError(
+            "the problem's damping ratios (zeta) must be the model's: build it with "
+            "Problem(..., zeta=model.zeta) (hubbeam.steer does)"
+        )
+
+
 def _prepare(opt: Optimal, model: HubBeam, problem: Problem) -> OptimalPlan:
     if not isinstance(model, HubBeam):
         raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
-    if problem.damped != model.is_damped:
-        raise ValueError(
-            "the problem's damping ratios must be the model's: build it with "
-            "Problem(..., zeta=model.zeta) (hubbeam.steer does)"
-        )
+    _check_damping(model, problem)
     truth = truth_model(model, opt.truth_modes)
     cap = _residual_cap(opt, truth)
     wanted = _limits(opt)
@@ -1518,6 +1540,7 @@ def least_scaled_peak(opt: Optimal, model: HubBeam, problem: Problem) -> float:
     limits = _limits(opt)
     if not limits:
         raise ValueError("least_scaled_peak needs at least one limit")
+    _check_damping(model, problem)
     truth = truth_model(model, opt.truth_modes)
     maps = _build_maps(opt, model, problem)
     maps.model = None  # no exact re-evaluation of the band here: the final plan does it
