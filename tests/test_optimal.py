@@ -391,3 +391,15 @@ def e_poly(z, k):
     with mpmath.workdps(40):
         zz = mpmath.mpc(z.real, z.imag)
         return complex(mpmath.gammainc(k + 1, 0, -zz) / (-zz) ** (k + 1))
+
+
+def test_problem_without_the_models_damping_is_refused():
+    from hubbeam.optimal import least_scaled_peak
+
+    arm = damped_arm(0.05)
+    x0, x1 = rest(arm, 1.0)
+    undamped = Problem(arm.omega, arm.b, x0, x1, 0.0, 2.0)
+    with pytest.raises(ValueError, match="zeta"):
+        Optimal(degree=40).prepare(arm, undamped)
+    with pytest.raises(ValueError, match="zeta"):
+        least_scaled_peak(Optimal(max_acceleration=1.0, degree=40), arm, undamped)
