@@ -40,6 +40,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from .flat import _two_prod  # a * b = p + e exactly (Dekker)
+
 __all__ = ["PiecewiseChebyshev", "reexpand"]
 
 #: Half the phase (radians) swept on one panel for a control with oscillating parts, and
@@ -82,20 +84,6 @@ def _interpolation(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     for a in (x, mat, dmat):
         a.setflags(write=False)
     return x, mat, dmat
-
-
-_SPLITTER = 134217729.0  # 2**27 + 1
-
-
-def _two_prod(a, b):
-    """``a * b = p + e`` exactly (Dekker), elementwise."""
-    p = a * b
-    c = _SPLITTER * a
-    ah = c - (c - a)
-    c = _SPLITTER * b
-    bh = c - (c - b)
-    al, bl = a - ah, b - bh
-    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
 
 
 def _two_sum(a, b):
