@@ -216,14 +216,5 @@ def test_payload_moves_the_lab_arm():
     _, ref = _reference_roots(0.1 / 0.54, 0.0, 1)
     assert ratio == pytest.approx((float(ref[0]) / 1.8751040687119612) ** 2, rel=1e-10)
     assert ratio == pytest.approx(0.7558, abs=1e-4)
-    tenth = Beam.from_material(
-        length=1.0,
-        E=69e9,
-        density=2700.0,
-        width=0.05,
-        thickness=0.004,
-        offset=0.04,
-        hub_inertia=0.1,
-        tip_mass=0.1 * bare.mass,
-    )
+    tenth = dataclasses.replace(bare, tip_mass=0.1 * bare.mass)
     assert tenth.frequencies(1)[0] / bare.frequencies(1)[0] == pytest.approx(1 - 0.156, abs=1e-3)

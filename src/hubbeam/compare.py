@@ -76,6 +76,7 @@ from . import _validate as val
 from .beam import Beam
 from .errors import UncontrollableError
 from .gramian import minimum_energy
+from .io import jsonable
 from .model import HubBeam
 from .numerics import gauss_legendre, panel_edges
 from .shaping import PROFILES, shaped_rest_to_rest
@@ -191,7 +192,7 @@ class MethodResult:
         """The measurements as a JSON-ready dict (non-finite numbers become ``None``)."""
         d = asdict(self)
         d.pop("control")
-        return _jsonable(d)
+        return jsonable(d)
 
 
 @dataclass(frozen=True, eq=False)
@@ -261,7 +262,7 @@ class Comparison:
 
     def to_dict(self) -> dict:
         """A JSON-ready dict of the whole comparison."""
-        return _jsonable(
+        return jsonable(
             {
                 "beam": self.beam,
                 "angle": self.angle,
@@ -306,19 +307,6 @@ def _ratio(a: float, b: float) -> float:
     if not (math.isfinite(a) and math.isfinite(b)) or b == 0:
         return _NAN
     return a / b
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, float | np.floating):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
 
 
 # -- planning each method ----------------------------------------------------------------------

@@ -638,6 +638,24 @@ def _json_float(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def jsonable(obj: Any) -> Any:
+    """``obj`` with numpy scalars, tuples and paths made JSON-ready (non-finite floats as
+    None, dictionary keys as strings), recursively."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, float | np.floating):
+        return _json_float(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
 def maneuver_document(
     maneuver: Any,
     samples: Samples,

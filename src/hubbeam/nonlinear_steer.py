@@ -38,7 +38,7 @@ import numpy as np
 from . import bernstein as bz
 from .nonlinear import HUBS, NonlinearMiss, NonlinearModel, _run, nonlinear_miss
 from .precision import Float64Backend
-from .trajectory import Problem, blend_control, blend_flat_output, blend_parts, blend_state
+from .trajectory import BlendFamily, Problem, blend_parts
 
 __all__ = ["NonlinearCorrected", "NonlinearSteer", "nonlinear_steer"]
 
@@ -47,7 +47,7 @@ MAX_CORRECTIONS = 12
 
 
 @dataclass(frozen=True, eq=False)
-class NonlinearCorrected:
+class NonlinearCorrected(BlendFamily):
     """A blend ``Y = Y_a + s (Y_b - Y_a)`` with a fixed Bernstein transition ``s``.
 
     ``points`` are all control points of ``s``; the first and last ``order`` are exactly 0
@@ -71,18 +71,6 @@ class NonlinearCorrected:
 
     def _parts(self, be, problem: Problem):
         return blend_parts(be, problem, be.bernstein(self.points))
-
-    def control(self, be, problem: Problem):
-        """The control of the blend, in backend ``be``."""
-        return blend_control(be, problem, self._parts(be, problem))
-
-    def state(self, be, problem: Problem):
-        """The planned state minus the free motion from ``x0`` (flag True)."""
-        return blend_state(be, problem, self._parts(be, problem))
-
-    def flat_output(self, be, problem: Problem, derivative: int):
-        """``Y - Y_a`` or its derivative (flag True: add ``Y_a``)."""
-        return blend_flat_output(be, problem, self._parts(be, problem), derivative)
 
 
 @dataclass(frozen=True)

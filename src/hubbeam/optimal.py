@@ -53,12 +53,10 @@ from . import flat
 from .model import HubBeam
 from .precision import Float64Backend
 from .trajectory import (
+    BlendFamily,
     Problem,
     _mode_weights,
-    blend_control,
-    blend_flat_output,
     blend_parts,
-    blend_state,
 )
 
 __all__ = [
@@ -353,7 +351,7 @@ class OptimalReport:
 
 
 @dataclass(frozen=True, eq=False)
-class OptimalPlan:
+class OptimalPlan(BlendFamily):
     """A prepared :class:`Optimal`: ``Y = Y_a + s (Y_b - Y_a) + p`` with fixed control points.
 
     ``s`` has ``flat_degree`` control points (degree ``flat_degree - 1``): ``m`` zeros,
@@ -391,18 +389,6 @@ class OptimalPlan:
         pp = self.p_points()
         extra = None if pp is None else be.fit(be.bernstein(pp))
         return blend_parts(be, problem, be.bernstein(self.s_points()), extra)
-
-    def control(self, be, problem: Problem):
-        """The control of the chosen member, in backend ``be`` (as the free-motion blend)."""
-        return blend_control(be, problem, self._parts(be, problem))
-
-    def state(self, be, problem: Problem):
-        """The planned state minus the free motion from ``x0`` (flag True)."""
-        return blend_state(be, problem, self._parts(be, problem))
-
-    def flat_output(self, be, problem: Problem, derivative: int):
-        """``Y - Y_a`` or its derivative (flag True: add ``Y_a``)."""
-        return blend_flat_output(be, problem, self._parts(be, problem), derivative)
 
     @cached_property
     def report(self) -> OptimalReport:

@@ -72,6 +72,7 @@ from typing import Any
 
 import numpy as np
 
+from .io import jsonable
 from .study import (
     FLAT_FAMILIES,
     Study,
@@ -241,7 +242,7 @@ def plan_case(study: Study, index: int) -> CasePlan:
         "planner": own,
         "nominal": {k: v for k, v in nominal.items() if k in METRICS + NONLINEAR_METRICS},
     }
-    return dataclasses.replace(case, record=_jsonable(record))
+    return dataclasses.replace(case, record=jsonable(record))
 
 
 # -- one sample ---------------------------------------------------------------------------------
@@ -667,7 +668,7 @@ def _prepare(out: Path, study: Study, force: bool, batch_size: int, shuffle: int
     except OSError:  # pragma: no cover - a Study built in memory
         text = ""
     atomic_write_text(out / "study.toml", text)
-    atomic_write_text(out / "sweep.json", json.dumps(_jsonable(manifest), indent=2) + "\n")
+    atomic_write_text(out / "sweep.json", json.dumps(jsonable(manifest), indent=2) + "\n")
     return manifest
 
 
@@ -963,7 +964,7 @@ def _finish(study: Study, out: Path, plot: bool) -> list[Path]:
     frame = table.to_pandas()
     plans = json.loads((out / "plans.json").read_text(encoding="utf-8"))
     summary = _summary(study, frame, plans)
-    atomic_write_text(out / "summary.json", json.dumps(_jsonable(summary), indent=2) + "\n")
+    atomic_write_text(out / "summary.json", json.dumps(jsonable(summary), indent=2) + "\n")
     files = [out / "samples.parquet", out / "summary.json"]
     if plot:
         from .sweepplot import sweep_figures
@@ -1048,23 +1049,6 @@ def read(directory: str | os.PathLike):
     frame = table.to_pandas()
     frame.attrs["complete"] = False
     return frame
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, float | np.floating):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
 
 
 def _attach(fn: Callable, names: Iterable[str]) -> None:

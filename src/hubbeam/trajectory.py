@@ -407,8 +407,25 @@ class SmoothTransition:
         return c
 
 
+class BlendFamily:
+    """The family methods of every blend ``Y = Y_a + s (Y_b - Y_a) (+ p)``: subclasses give
+    ``_parts(be, problem)`` (:func:`blend_parts` of their transition)."""
+
+    def control(self, be, problem: Problem) -> ModalSeries:
+        """``v = P(D)[s (Y_b - Y_a)]``, per mode with the shifted operators."""
+        return blend_control(be, problem, self._parts(be, problem))
+
+    def state(self, be, problem: Problem) -> tuple[ModalSeries, bool]:
+        """The planned state minus the free motion from ``x0`` (flag True)."""
+        return blend_state(be, problem, self._parts(be, problem))
+
+    def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
+        """``Y - Y_a`` or its derivative (flag True: add ``Y_a``)."""
+        return blend_flat_output(be, problem, self._parts(be, problem), derivative)
+
+
 @dataclass(frozen=True)
-class FreeMotionBlend:
+class FreeMotionBlend(BlendFamily):
     """``Y = Y_a + s(tau) (Y_b - Y_a)``: the free motions through ``x0`` and ``x1``, blended.
 
     ``Y_a`` is the flat output of the free motion from ``x0`` at ``t0``, ``Y_b`` that of the
@@ -436,18 +453,6 @@ class FreeMotionBlend:
         else:
             s = be.bernstein(check_transition(self.transition, n))
         return blend_parts(be, problem, s)
-
-    def control(self, be, problem: Problem) -> ModalSeries:
-        """``v = P(D)[s (Y_b - Y_a)]``, per mode with the shifted operators."""
-        return blend_control(be, problem, self._parts(be, problem))
-
-    def state(self, be, problem: Problem) -> tuple[ModalSeries, bool]:
-        """The planned state minus the free motion from ``x0`` (flag True)."""
-        return blend_state(be, problem, self._parts(be, problem))
-
-    def flat_output(self, be, problem: Problem, derivative: int) -> tuple[ModalSeries, bool]:
-        """``Y - Y_a`` or its derivative (flag True: add ``Y_a``)."""
-        return blend_flat_output(be, problem, self._parts(be, problem), derivative)
 
 
 def blend_parts(be, problem: Problem, s, rigid_extra=None) -> tuple:
