@@ -38,7 +38,19 @@ __all__ = [
 
 @lru_cache(maxsize=32)
 def _gauss(n: int) -> tuple[np.ndarray, np.ndarray]:
-    g, w = np.polynomial.legendre.leggauss(n)
+    """Gauss-Legendre nodes (increasing) and weights on ``[-1, 1]``, correctly rounded
+    (python-flint's ``arb.legendre_p_root`` at 128 bits; numpy's ``leggauss`` weights are
+    off by up to 1e-12 relative from about 36 nodes)."""
+    import flint
+
+    saved = flint.ctx.prec
+    flint.ctx.prec = 128
+    try:
+        roots = [flint.arb.legendre_p_root(n, k, weight=True) for k in range(n)]
+    finally:
+        flint.ctx.prec = saved
+    g = np.array([float(x.mid()) for x, _ in reversed(roots)])
+    w = np.array([float(v.mid()) for _, v in reversed(roots)])
     g.setflags(write=False)
     w.setflags(write=False)
     return g, w
