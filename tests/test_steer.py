@@ -646,3 +646,25 @@ def test_physical_outputs_in_chunks_match_one_call(monkeypatch):
         got = getattr(m, q)(t)
         assert got.shape == t.shape
         np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
+def test_the_verifier_panels_resolve_the_integrand():
+    """The verifying panels follow the fastest mode plus the control's own oscillation, and
+    the polynomial's degree; two rules on them agree to rounding on a resolved plan, and a
+    plan refined 4x gives the same terminal state."""
+    from hubbeam import simulate
+    from hubbeam.steer import VERIFY_HALF_SWING, VERIFY_NODES, _first, _verify_panels
+
+    model = HubBeam(BEAM, 6)
+    x0, x1 = _vibrating(model), model.state(1.0)
+    m = steer(model, x0, x1, 0.0, 2.0)
+    s = m._control
+    panels = _verify_panels(model, s, 2.0)
+    rate = float(np.max(model.omega)) + float(np.max(s.omega))
+    assert panels >= rate * 2.0 / (2.0 * VERIFY_HALF_SWING)
+    rest = steer(model, model.state(0.0), x1, 0.0, 2.0)._control
+    assert _verify_panels(model, rest, 2.0) < panels  # no oscillating parts
+    one = simulate(model, _first(s), x0, (0.0, 2.0), panels=panels, nodes_per_panel=VERIFY_NODES)
+    fine = simulate(model, _first(s), x0, (0.0, 2.0), panels=4 * panels, error_estimate=False)
+    assert one.error_estimate < 1e-13
+    assert np.linalg.norm(one.x_final - fine.x_final) < 1e-13

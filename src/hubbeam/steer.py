@@ -64,14 +64,15 @@ class Verification:
         returned control: ``(absolute_error + simulator_error) / scale``, the plan accepted
         only if it is ``<= rtol``.
     absolute_error : float
-        ``|x(t1) - x1|`` (2-norm, normalized state), the larger of two independent
-        simulations on disjoint node sets.
+        ``|x(t1) - x1|`` (2-norm, normalized state) of the independent simulation (its
+        48-node Gauss-Legendre rule).
     scale : float
         ``max(|x0 - theta0 e|, |x1 - theta0 e|)``: the size of the boundary data, with the
         start angle ``theta0`` taken off both (the model does not see the absolute angle).
     simulator_error : float
-        The simulations' own error estimate on ``x(t1)`` (absolute): the larger of their
-        embedded-rule estimates and of the distance between the two simulated ``x(t1)``.
+        The simulation's own error estimate on ``x(t1)`` (absolute): the distance between
+        the ``x(t1)`` of its two rules (48 and 36 nodes on the same panels, no node in
+        common), plus what the control's float64 evaluation noise can do.
     precision : str
         ``"float64"`` or ``"arbNNN"`` (NNN bits of ball arithmetic).
     rtol : float
@@ -475,41 +476,75 @@ def _norm(x: np.ndarray) -> float:
     return big * float(np.linalg.norm(x / big))
 
 
+#: Uniform times at which the control's float64 evaluation noise is measured (its RMS to
+#: about 5%; the margin taken is 2x).
+NOISE_SAMPLES = 257
+#: Gauss-Legendre nodes per panel of the verifying simulation; its embedded coarse rule has
+#: ``3/4`` as many (36), on the same panels and at other nodes.
+VERIFY_NODES = 48
+#: Half the phase (radians) the verifying panels sweep of the integrand's fastest part. The
+#: coarse 36-node rule integrates ``e^{i a x}`` on ``[-1, 1]`` to below 1e-13 for ``a`` up to
+#: about 38 (the 48-node rule up to 58); at 28 both are at rounding, so their difference is
+#: the quadrature error only where the control is not resolved.
+VERIFY_HALF_SWING = 28.0
+
+
+def _verify_panels(model: HubBeam, series: ModalSeries, span: float) -> int:
+    """Panels of the verifying simulation: enough for the integrand's fastest part.
+
+    The integrand ``e^{-i w_k (t1 - s)} v(s)`` of the fastest mode oscillates at ``w_max``
+    plus the fastest oscillating part of the control (its decay counted as a rate), and a
+    polynomial part of degree ``d`` adds, on the end panels of width ``h``, the phase
+    ``d arccos(1 - 2 h / T) ~ 2 d sqrt(h / T)``; each panel sweeps at most
+    ``2 VERIFY_HALF_SWING`` of either.
+    """
+    rate = float(np.max(model.omega))
+    decay = getattr(model, "zeta", None)
+    if decay is not None:
+        rate += float(np.max(decay * model.omega))
+    if series.modal is not None and series.modal.shape[1]:
+        rate += float(np.max(np.abs(series.omega)))
+        if series.decay is not None:
+            rate += float(np.max(series.decay))
+    degree = series.rigid.shape[0] - 1
+    a = VERIFY_HALF_SWING
+    wanted = max(2.0, rate * span / (2.0 * a), (degree / a) ** 2 / 4.0)
+    from .simulate import MAX_PANELS
+
+    return int(min(math.ceil(wanted), MAX_PANELS))
+
+
 def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early: bool = False):
-    """Simulate the plan twice, on disjoint nodes; ``(error, simulator_error, noise)``.
+    """Simulate the plan with two rules on disjoint nodes; ``(error, simulator_error, noise)``.
 
     The independent simulator (:func:`hubbeam.simulate.simulate`, which shares no code with
-    the flat-output formulas) integrates the control on its default panels with a 16-node
-    rule, and again on ``1.5 x`` as many panels with a 20-node rule: no node in common.
-    ``error`` is the larger of the two distances to ``x1``; ``simulator_error`` is the
-    distance between the two terminal states (the second is far more accurate than the
-    first, so this is the first one's error, and covers what either node set sees of the
-    control's float64 noise), plus :func:`_noise_effect` once the plan passes. Panels are
-    refined (4x, twice at most) while that distance exceeds ``0.1 tolerance``. ``tolerance``
-    is the absolute error allowed on ``x(t1)``.
+    the flat-output formulas) integrates the control with a 48-node Gauss-Legendre rule on
+    panels that resolve the integrand (:func:`_verify_panels`) and, on the same panels, with
+    its embedded 36-node rule: no node in common. ``error`` is the distance of the 48-node
+    ``x(t1)`` to ``x1``; ``simulator_error`` is the distance between the two terminal states
+    (the coarse rule's error, hence a pessimistic one for the fine rule; it also covers
+    what either node set sees of the control's float64 noise), plus :func:`_noise_effect`
+    once the plan passes. Panels are refined (4x, twice at most) while that distance
+    exceeds ``0.1 tolerance``. ``tolerance`` is the absolute error allowed on ``x(t1)``.
 
-    ``early``: when another precision would follow, a plan whose first simulation already
-    misses ``x1`` by more than ``10 tolerance`` is refused without the second one (a refusal
-    costs at most a slower plan, never a wrong one): ``(error, 0, 0)``.
+    ``early``: when another precision would follow, a plan that misses ``x1`` by more than
+    ``10 tolerance`` is refused at once (a refusal costs at most a slower plan, never a
+    wrong one): ``(error, 0, 0)``.
     """
     from .simulate import MAX_PANELS, simulate
 
     control = _first(series)
     floor = 1e-13 * max(float(np.max(np.abs(x0))), 1.0)  # rounding: more panels cannot help
-    panels = None
+    panels = _verify_panels(model, series, t1 - t0)
     for _ in range(3):
-        one = simulate(model, control, x0, (t0, t1), panels=panels, error_estimate=False)
-        if early and panels is None and _norm(one.x_final - x1) > 10.0 * tolerance:
-            return _norm(one.x_final - x1), 0.0, 0.0
-        more = min(one.panels + one.panels // 2 + 1, MAX_PANELS)
-        two = simulate(
-            model, control, x0, (t0, t1), panels=more, nodes_per_panel=20, error_estimate=False
-        )
-        spread = _norm(two.x_final - one.x_final)
-        if not spread > max(0.1 * tolerance, floor) or one.panels >= MAX_PANELS // 4:
+        sim = simulate(model, control, x0, (t0, t1), panels=panels, nodes_per_panel=VERIFY_NODES)
+        err = _norm(sim.x_final - x1)
+        spread = sim.error_estimate
+        if early and err > 10.0 * tolerance:
+            return err, 0.0, 0.0
+        if not spread > max(0.1 * tolerance, floor) or sim.panels >= MAX_PANELS // 4:
             break
-        panels = 4 * one.panels
-    err = max(_norm(one.x_final - x1), _norm(two.x_final - x1))
+        panels = 4 * sim.panels
     noise = 0.0
     if err + spread <= tolerance:
         noise = _noise_effect(model, series, t1 - t0)
@@ -527,7 +562,8 @@ def _noise_effect(model: HubBeam, series: ModalSeries, T: float) -> float:
     """
     gain = max(1.0, T) * math.sqrt(1.0 + float(np.sum(np.asarray(model.b) ** 2)))
     fast = getattr(series, "piecewise", None)
-    noise = series.rounding_noise() if fast is None else fast.rounding_noise()
+    source = series if fast is None else fast
+    noise = source.rounding_noise(NOISE_SAMPLES)
     return 2.0 * T * gain * noise
 
 
