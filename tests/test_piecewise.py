@@ -161,3 +161,30 @@ def test_panels_too_short_for_the_clock_are_not_built():
     assert s.piecewise is not None
     far = ModalSeries(1e9, 1e9 + 2.0, s.rigid, s.modal, s.omega)
     assert far.piecewise is None
+
+
+def test_the_parts_take_the_lowest_degree_that_resolves_them():
+    """A plan's smooth parts get a low degree; a part as rough as ``T_d`` gets the worst case,
+    and either way the local series match the parts to their rounding (numpy's chebval)."""
+    cheb = np.polynomial.chebyshev
+    model = HubBeam(BEAM, 16)
+    series = steer(model, _vibrating(model), model.state(1.0), 0.0, 1.5)._control
+    smooth = series._coefficients[:3]
+    rough = np.zeros((1, smooth.shape[1]))
+    rough[0, -1] = 1.0  # T_d itself: its phase d arccos(x) is what the panels are cut for
+    xs = np.linspace(-1.0, 1.0, 4001)
+    for parts, low in ((smooth, True), (rough, False)):
+        edges, mid, half, local = pw._local_parts(parts, parts.shape[1] - 1)
+        degree = local.shape[2] - 1
+        worst = pw.panel_degree(pw.HALF_SWING_PARTS)
+        assert (degree < worst) if low else (degree == worst)
+        g = np.clip(np.searchsorted(edges, xs, side="right") - 1, 0, mid.size - 1)
+        got = np.array(
+            [cheb.chebval((x - mid[i]) / half[i], local[i].T) for x, i in zip(xs, g, strict=True)]
+        ).T
+        want = cheb.chebval(xs, parts.T)
+        # a float64 x is off by eps |x|: the reference moves by that times |p'(x)|
+        slope = np.abs(cheb.chebval(xs, cheb.chebder(parts.T)))
+        scale = np.abs(parts).sum(axis=1)[:, None]
+        allowed = 1e-14 * scale + 4 * np.finfo(float).eps * np.abs(xs) * slope
+        assert np.all(np.abs(got - want) <= allowed)

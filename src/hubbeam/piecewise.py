@@ -328,7 +328,10 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
 
     The non-oscillating parts ``R``, ``Re G_j``, ``Im G_j`` (polynomials of degree ``d`` in
     ``x``) are first re-expanded on a few panels of ``x`` (the polynomial's own phase,
-    :data:`HALF_SWING_POLYNOMIAL`), which makes each of them ``O(m_c)`` per point. All
+    :data:`HALF_SWING_PARTS`) at the lowest degree ``m_c`` that resolves them to their own
+    rounding (:func:`_local_parts`), which makes each of them ``O(m_c)`` per point. The
+    points are visited in increasing order, so those of one panel of ``x`` are contiguous
+    and each panel is one matrix product. All
     panels of ``t`` have the same half width ``h``, so that at the Chebyshev point
     ``mid_p + h x_l`` the oscillating factor is the product of ``e^{i w_j (mid_p - t0)}``
     (per panel, phase reduced exactly as in the direct evaluation) and
@@ -361,38 +364,23 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
     pick = [column, *(k + j * k + column for j in range(n_modes))]
     pick += [k + n_modes * k + j * k + column for j in range(n_modes)]
     parts = coef[pick]
-    mc = panel_degree(HALF_SWING_POLYNOMIAL)
-    if degree > mc:
-        xe = panel_edges(-1.0, 1.0, 0.0, degree, HALF_SWING_POLYNOMIAL)
-        xm, xh = 0.5 * (xe[:-1] + xe[1:]), 0.5 * (xe[1:] - xe[:-1])
-        if not np.all(xh > 0.0):
-            return None
-        u, matc, dmatc = _interpolation(mc)
+    built = _local_parts(parts, degree)
+    if built is None:
+        return None
+    xe, xm, xh, local = built
 
-        def global_parts(xs):
-            rows = np.empty((degree + 1, xs.size))
-            rows[1] = xs
-            _chebyshev_rows(rows, xs)
-            return parts @ rows
-
-        vals = _corrected_values(global_parts, xm, xh, u, dmatc, -1.0, 1.0)
-        local = np.ascontiguousarray(np.moveaxis(vals @ matc.T, 1, 0))  # (Pc, 2N+1, mc+1)
-    else:
-        xe = np.array([-1.0, 1.0])
-        xm, xh = np.zeros(1), np.ones(1)
-        local = parts[None]
-
-    # e^{i w_j h x_l} in double-double, and its decay
+    # e^{i w_j h x_l} in double-double, and its decay, at the points in increasing order
+    xa = x[::-1].copy()
     c_hi, c_lo = _two_prod(omega, h)
-    p_hi, p_lo = _two_prod(c_hi[:, None], x[None, :])
-    lo = p_lo + c_lo[:, None] * x[None, :]
+    p_hi, p_lo = _two_prod(c_hi[:, None], xa[None, :])
+    lo = p_lo + c_lo[:, None] * xa[None, :]
     cs, sn = np.cos(p_hi), np.sin(p_hi)
     inner = (cs - sn * lo) + 1j * (sn + cs * lo)  # (N, m + 1)
     if decay is not None:
         with np.errstate(under="ignore"):
-            inner = inner * np.exp(-decay[:, None] * (h * x)[None, :])
+            inner = inner * np.exp(-decay[:, None] * (h * xa)[None, :])
 
-    values = np.empty((n_pan, m + 1))
+    values = np.empty((n_pan, m + 1))  # at the points in increasing order, xa
     per = max(1, _BUILD_CHUNK // (m + 1))
     for a in range(0, n_pan, per):
         pm = mid[a : a + per]
@@ -401,23 +389,19 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
         if decay is not None:
             with np.errstate(under="ignore"):
                 outer = outer * np.exp(-np.outer(decay, pm - t0))
-        tl = (pm[:, None] - t0) + h * x[None, :]
+        tl = (pm[:, None] - t0) + h * xa[None, :]  # increasing: runs of equal gi
         xf = np.clip(tl * (2.0 / span) - 1.0, -1.0, 1.0).ravel()
         gi = np.clip(np.searchsorted(xe, xf, side="right") - 1, 0, xm.size - 1)
-        order = np.argsort(gi, kind="stable")
-        bounds = np.searchsorted(gi[order], np.arange(xm.size + 1))
-        at = np.empty((2 * n_modes + 1, xf.size))
+        bounds = np.searchsorted(gi, np.arange(xm.size + 1))
+        ug = (xf - xm[gi]) / xh[gi]
         rows = np.empty((local.shape[2], xf.size))
-        for g in range(xm.size):
-            sel = order[bounds[g] : bounds[g + 1]]
-            if sel.size == 0:
-                continue
-            ug = (xf[sel] - xm[g]) / xh[g]
-            r = rows[:, : sel.size]
-            if r.shape[0] > 1:
-                r[1] = ug
-            _chebyshev_rows(r, ug)
-            at[:, sel] = local[g] @ r
+        if rows.shape[0] > 1:
+            rows[1] = ug
+        _chebyshev_rows(rows, ug)
+        at = np.empty((2 * n_modes + 1, xf.size))
+        for g in np.flatnonzero(bounds[1:] > bounds[:-1]).tolist():
+            j0, j1 = bounds[g], bounds[g + 1]
+            np.matmul(local[g], rows[:, j0:j1], out=at[:, j0:j1])
         c = pm.size
         at = at.reshape(2 * n_modes + 1, c, m + 1)
         e = outer[:, :, None] * inner[:, None, :]  # (N, c, m + 1)
@@ -425,7 +409,52 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
         val -= np.einsum("ncl,ncl->cl", e.imag, at[1 + n_modes :])
         values[a : a + c] = val
     half = np.full(n_pan, h)
-    return edges, mid, half, np.ascontiguousarray(values @ mat.T)
+    return edges, mid, half, np.ascontiguousarray(values[:, ::-1] @ mat.T)
+
+
+#: Degrees tried for the local re-expansions of the non-oscillating parts, in order; the
+#: last is :func:`panel_degree` of their half swing (the worst case, a Chebyshev polynomial
+#: of the full degree). The first whose last two coefficients lie within
+#: :data:`PARTS_NOISE` ``eps sum_k |c_k|`` of each part (its float64 evaluation's own
+#: rounding, where the coefficients of a resolved part end: measured 4-12) is kept; the parts
+#: of a plan are far smoother than the worst case (degree 16-20 suffices on the plans of
+#: benchmarks/bench_speed.py).
+_PARTS_DEGREES = (16, 20, 24)
+PARTS_NOISE = 16.0
+#: Half the phase (radians) of a part's polynomial swept on one of its panels: short panels
+#: keep the degree (the work per point) low; their number, ``d pi / (2 a)``, stays small.
+HALF_SWING_PARTS = 6.0
+
+
+def _local_parts(parts: np.ndarray, degree: int):
+    """The parts ``parts`` (rows: Chebyshev series of degree ``degree`` in ``x``) re-expanded
+    on panels of ``x`` sweeping ``2 HALF_SWING_PARTS`` of their phase: ``(edges, mid,
+    half, local)`` with ``local`` of shape (panels, rows, mc + 1), or None."""
+    from .flat import _chebyshev_rows
+
+    worst = panel_degree(HALF_SWING_PARTS)
+    if degree <= min(_PARTS_DEGREES[0], worst):
+        return np.array([-1.0, 1.0]), np.zeros(1), np.ones(1), parts[None]
+    xe = panel_edges(-1.0, 1.0, 0.0, degree, HALF_SWING_PARTS)
+    xm, xh = 0.5 * (xe[:-1] + xe[1:]), 0.5 * (xe[1:] - xe[:-1])
+    if not np.all(xh > 0.0):
+        return None
+
+    def global_parts(xs):
+        rows = np.empty((degree + 1, xs.size))
+        rows[1] = xs
+        _chebyshev_rows(rows, xs)
+        return parts @ rows
+
+    noise = PARTS_NOISE * np.finfo(float).eps * np.sum(np.abs(parts), axis=1)
+    for mc in (*(d for d in _PARTS_DEGREES if d < worst), worst):
+        u, matc, dmatc = _interpolation(mc)
+        vals = _corrected_values(global_parts, xm, xh, u, dmatc, -1.0, 1.0)
+        local = np.ascontiguousarray(np.moveaxis(vals @ matc.T, 1, 0))  # (Pc, rows, mc+1)
+        tail = np.max(np.abs(local[:, :, -2:]), axis=(0, 2))
+        if np.all(tail <= noise):
+            break
+    return xe, xm, xh, local
 
 
 #: Most cells of the lookup table.
