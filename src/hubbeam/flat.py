@@ -207,23 +207,61 @@ def _product_apply(be, p, pairs: list):
     )
     kind = flint.arb_poly if real else flint.acb_poly
     zero = flint.arb(0) if real else flint.acb(0)
-    layer = [kind([1, zero if a1 is None else a1, a2]) for a1, a2 in pairs]
+    if not real and _rotatable(flint, pairs):
+        # 1 + i a z + b z^2 = 1 + a w - b w^2 in w = i z: a product tree of real factors,
+        # then q_k = Q_k i^k
+        layer = [
+            flint.arb_poly(
+                [1, 0 if a1 is None else a1.imag, -(a2 if isinstance(a2, flint.arb) else a2.real)]
+            )
+            for a1, a2 in pairs
+        ]
+    else:
+        layer = [kind([1, zero if a1 is None else a1, a2]) for a1, a2 in pairs]
     while len(layer) > 1:  # product tree
         nxt = [layer[i] * layer[i + 1] for i in range(0, len(layer) - 1, 2)]
         if len(layer) % 2:
             nxt.append(layer[-1])
         layer = nxt
     q = layer[0]
+    if isinstance(q, flint.arb_poly) and not real:
+        turn = (flint.acb(1), flint.acb(0, 1), flint.acb(-1), flint.acb(0, -1))
+        q = flint.acb_poly([c * turn[k % 4] for k, c in enumerate(q.coeffs())])
     if q.degree() > d:
-        q = q.truncate(d + 1) if hasattr(q, "truncate") else kind(q.coeffs()[: d + 1])
+        q = kind(q.coeffs()[: d + 1])
+    rev, fact = _borel_reversed(be, flint, p, d, kind)
+    prod = (q * rev).coeffs()
+    prod += [zero] * (d + 1 - len(prod))
+    return kind([prod[d - n] / fact[n] for n in range(d + 1)])
+
+
+def _rotatable(flint, pairs: list) -> bool:
+    """Whether every factor is ``1 + i a z + b z^2`` with ``a, b`` real (the undamped modal
+    factors): exact zeros where the imaginary unit puts them."""
+    for a1, a2 in pairs:
+        if not (isinstance(a2, flint.arb) or (isinstance(a2, flint.acb) and a2.imag.is_zero())):
+            return False
+        if a1 is not None and (not isinstance(a1, flint.acb) or not a1.real.is_zero()):
+            return False
+    return True
+
+
+def _borel_reversed(be, flint, p, d: int, kind):
+    """``(sum_i S_{d-i} z^i, [0!, ..., d!])`` with ``S_m = m! c_m``, as ``kind``; the last
+    one is kept on the backend (every mode applies its operator to the same ``p``)."""
+    cached = getattr(be, "_borel_cache", None)
+    if cached is not None and cached[0] is p and cached[1] is kind:
+        return cached[2], cached[3]
     coeffs = p.coeffs()
     fact = [flint.fmpz(1)]
     for m in range(1, d + 1):
         fact.append(fact[-1] * m)
     rev = kind([coeffs[d - i] * fact[d - i] for i in range(d + 1)])
-    prod = (q * rev).coeffs()
-    prod += [zero] * (d + 1 - len(prod))
-    return kind([prod[d - n] / fact[n] for n in range(d + 1)])
+    try:
+        be._borel_cache = (p, kind, rev, fact)
+    except AttributeError:  # a backend with __slots__: no cache
+        pass
+    return rev, fact
 
 
 def _delta(sc: Scalars, k: int, j: int):

@@ -19,7 +19,6 @@ float64, which is what the fast evaluator of a plan uses.
 
 from __future__ import annotations
 
-import math
 from fractions import Fraction
 from functools import lru_cache
 from math import comb
@@ -229,13 +228,15 @@ class ArbBackend:
     def chebyshev(self, polys: list) -> np.ndarray:
         """Chebyshev coefficients, shape ``(degree + 1, len(polys))``, in float64.
 
-        Vectorized and exact up to the balls' own radii: the midpoints of the monomial
-        coefficients are scaled to integers (rounding below ``2^-(bits + 64)`` of the
-        largest, which is added to the radius), multiplied at once by the integer matrix of
-        ``((1 + x)/2)^k`` in the Chebyshev basis (:func:`_monomial_to_chebyshev`, exact
-        ``fmpz_mat`` arithmetic), and each exact result is rounded once to float64. The
-        values on ``[0, 1]`` are then uncertain by at most ``sum_k rad(a_k)`` (the balls)
-        plus that rounding.
+        A ball matrix product: the monomial coefficients (real and imaginary parts as
+        columns) times the exact integer matrix of ``((1 + x)/2)^k`` in the Chebyshev basis
+        (:func:`_monomial_to_chebyshev`), in ``arb_mat`` arithmetic at ``keep`` bits, so
+        that each result's radius covers the balls' own radii and every rounding. The
+        conversion cancels about ``1.5 m`` bits of the ``m`` monomial coefficients
+        (measured 1.46-1.57 m for the plans of benchmarks/bench_speed.py), so ``keep =
+        1.75 m + 96`` bits usually suffice; where they do not, the product is redone at
+        ``bits + 64``. The midpoints are rounded once to float64; the values on ``[0, 1]``
+        are uncertain by at most the sum of the radii.
 
         Raises
         ------
@@ -245,98 +246,78 @@ class ArbBackend:
         m = self.degree + 1
         if not polys:
             return np.zeros((m, 0))
-        columns, rads, is_complex = [], [], []
-        for p in polys:
-            parts = _coefficient_parts(self.flint, p, m)
-            is_complex.append(len(parts) == 2)
-            radius = 0.0
-            for mids, rad in parts:
-                columns.append(mids)
-                radius += rad
-            rads.append(radius)
-        scaled, shifts, trunc = _common_scale(columns, self.bits + 64)
         f = self.flint
-        ints = f.fmpz_mat(m, len(scaled), [c[i] for i in range(m) for c in scaled])
-        exact = _monomial_to_chebyshev(m) * ints
-        denominator = 2 * (m - 1)  # the matrix is 4^(m-1) times the true one
-        out = np.empty((m, len(polys)), dtype=complex if any(is_complex) else float)
-        col = 0
-        for k in range(len(polys)):
-            n_parts = 2 if is_complex[k] else 1
-            vals = []
-            for part in range(n_parts):
-                shift = shifts[col + part] - denominator
-                vals.append(
-                    np.array([_scaled_float(int(exact[i, col + part]), shift) for i in range(m)])
+        columns, is_complex = [], []
+        for p in polys:
+            coeffs = p.coeffs() if p.degree() >= 0 else []
+            if len(coeffs) > m:
+                raise ValueError("polynomial degree exceeds the backend degree")
+            if isinstance(p, f.acb_poly):
+                columns += [[c.real for c in coeffs], [c.imag for c in coeffs]]
+                is_complex.append(True)
+            else:
+                columns.append(list(coeffs))
+                is_complex.append(False)
+        zero = f.arb(0)
+        for col in columns:
+            col.extend([zero] * (m - len(col)))
+        keep = min(self.bits + 64, (7 * m) // 4 + 96)
+        while True:
+            out, failure = self._converted(columns, is_complex, m, keep)
+            if failure is None:
+                return out
+            if keep >= self.bits + 64:
+                raise InsufficientPrecision(
+                    f"{self.bits} bits: polynomial values known only to {failure:.1e} relative"
                 )
-            radius = rads[k] + sum(trunc[col : col + n_parts])
-            coef = vals[0] + 1j * vals[1] if n_parts == 2 else vals[0]
+            keep = self.bits + 64
+
+    def _converted(self, columns: list, is_complex: list, m: int, keep: int):
+        """``(coefficients, None)``, or ``(None, relative uncertainty)`` when some
+        polynomial is not known to about 1e-17 at ``keep`` bits."""
+        f = self.flint
+        saved = f.ctx.prec
+        f.ctx.prec = keep
+        try:
+            x = f.arb_mat(m, len(columns), [c[i] for i in range(m) for c in columns])
+            # the integer matrix is 4^(m-1) times the true one: an exact power of two
+            prod = (_monomial_to_chebyshev_arb(m) * x) * f.arb(2) ** (-2 * (m - 1))
+        finally:
+            f.ctx.prec = saved
+        entries = prod.entries()
+        mids = np.array([float(e.mid()) for e in entries]).reshape(m, len(columns))
+        rads = np.array([float(e.rad()) for e in entries]).reshape(m, len(columns))
+        rads *= 1.0 + 1e-12  # float() of a radius may round down
+        if not np.all(np.isfinite(mids)):
+            raise InsufficientPrecision("a Chebyshev coefficient exceeds float64")
+        out = np.empty((m, len(is_complex)), dtype=complex if any(is_complex) else float)
+        col = 0
+        for k, cplx in enumerate(is_complex):
+            n_parts = 2 if cplx else 1
+            coef = mids[:, col] + 1j * mids[:, col + 1] if cplx else mids[:, col]
+            radius = float(np.sum(rads[:, col : col + n_parts]))
             scale = float(np.max(np.abs(coef)))
             if not np.isfinite(radius) or radius > 0.5e-17 * max(scale, 1e-300):
                 if scale > 0 or radius > 1e-300:
-                    raise InsufficientPrecision(
-                        f"{self.bits} bits: polynomial values known only to "
-                        f"{radius / max(scale, 1e-300):.1e} relative"
-                    )
+                    return None, radius / max(scale, 1e-300)
             out[:, k] = coef
             col += n_parts
-        return out
+        return out, None
 
 
-def _coefficient_parts(flint, p, m: int) -> list:
-    """``[(midpoints as (mantissa, exponent), radius sum)]`` of the real (and imaginary)
-    monomial coefficients of ``p``, padded to ``m``."""
-    coeffs = p.coeffs() if p.degree() >= 0 else []
-    if len(coeffs) > m:
-        raise ValueError("polynomial degree exceeds the backend degree")
-    if isinstance(p, flint.acb_poly):
-        split = [[c.real for c in coeffs], [c.imag for c in coeffs]]
-    else:
-        split = [list(coeffs)]
-    out = []
-    for part in split:
-        mids = [c.mid().man_exp() for c in part] + [(0, 0)] * (m - len(part))
-        rad = math.fsum(float(c.rad()) for c in part)
-        out.append((mids, rad * (1.0 + 1e-12)))  # float() of a radius may round down
+def _falling(n: int, i: int) -> int:
+    out = 1
+    for r in range(i):
+        out *= n - r
     return out
 
 
-def _common_scale(columns: list, bits: int):
-    """Integer mantissas ``A_k`` with ``a_k ~ A_k 2^E`` per column, ``E`` chosen so that the
-    largest keeps ``bits`` bits; also ``E`` and the rounding bound ``m 2^E`` per column."""
-    ints, shifts, trunc = [], [], []
-    for mids in columns:
-        top = max((int(e) + int(man).bit_length() for man, e in mids if man), default=None)
-        if top is None:
-            ints.append([0] * len(mids))
-            shifts.append(0)
-            trunc.append(0.0)
-            continue
-        e0 = top - bits
-        col = []
-        inexact = False
-        for man, e in mids:
-            man, e = int(man), int(e)
-            if e >= e0:
-                col.append(man << (e - e0))
-            else:
-                q, r = divmod(man, 1 << (e0 - e))  # floor; error below 2^e0
-                col.append(q)
-                inexact = inexact or r != 0
-        ints.append(col)
-        shifts.append(e0)
-        trunc.append(math.ldexp(len(mids), e0) if inexact else 0.0)
-    return ints, shifts, trunc
+@lru_cache(maxsize=8)
+def _monomial_to_chebyshev_arb(m: int):
+    """:func:`_monomial_to_chebyshev` as an ``arb_mat`` (exact: integers)."""
+    import flint
 
-
-def _scaled_float(n: int, shift: int) -> float:
-    """``n 2^shift`` rounded once to float64 (an error beyond its range)."""
-    try:
-        if shift >= 0:
-            return float(n << shift)
-        return n / (1 << -shift)  # Python's int division rounds correctly
-    except OverflowError:
-        raise InsufficientPrecision("a Chebyshev coefficient exceeds float64") from None
+    return flint.arb_mat(_monomial_to_chebyshev(m))
 
 
 @lru_cache(maxsize=8)
@@ -365,13 +346,6 @@ def _monomial_to_chebyshev(m: int):
             c = new
         cols.append([x << (2 * (m - 1 - k)) for x in c])
     return flint.fmpz_mat(m, m, [cols[k][j] for j in range(m) for k in range(m)])
-
-
-def _falling(n: int, i: int) -> int:
-    out = 1
-    for r in range(i):
-        out *= n - r
-    return out
 
 
 def _mid(v) -> complex:
