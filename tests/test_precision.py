@@ -446,3 +446,51 @@ def test_arb_hermite_rejects_overdetermined_data():
             assert d(flint.arb(0)).contains(d0[i]), i
             assert d(flint.arb(1)).contains(d1[i]), i
             d = d.derivative()
+
+
+def test_the_chebyshev_conversion_redoes_a_product_with_too_few_bits(monkeypatch):
+    """A conversion at too few bits shows in the radii and is redone with all of them; at the
+    default bits the result equals the exact conversion (fractions) to rounding."""
+    from math import comb
+
+    import flint
+
+    import hubbeam.precision as prec
+
+    be = prec.ArbBackend(256, 40)
+    original = prec.ArbBackend._converted
+    seen = []
+
+    def spy(self, columns, is_complex, m, keep):
+        out = original(self, columns, is_complex, m, keep)
+        seen.append((keep, out[1] is None))
+        return out
+
+    with be:
+        # (tau - 1/3)^40: full-precision coefficients that cancel about 40 bits
+        p = flint.arb_poly([-flint.arb(1) / 3, 1]) ** 40
+        monkeypatch.setattr(prec.ArbBackend, "_converted", spy)
+        got = be.chebyshev([p])[:, 0]
+        assert [ok for _, ok in seen] == [True]
+        seen.clear()
+        monkeypatch.setattr(  # the first product at 24 bits only: redone at bits + 64
+            prec.ArbBackend,
+            "_converted",
+            lambda s, c, i, m, k: spy(s, c, i, m, 24 if k < 256 + 64 else k),
+        )
+        again = be.chebyshev([p])[:, 0]
+        assert [ok for _, ok in seen] == [False, True]
+        monkeypatch.setattr(
+            prec.ArbBackend, "_converted", lambda s, c, i, m, k: original(s, c, i, m, 24)
+        )
+        with pytest.raises(prec.InsufficientPrecision, match="256 bits"):
+            be.chebyshev([p])
+    # exact: ((x + 1/3) / 2)^40, x^k = 2^(1-k) sum_j C(k, (k-j)/2) T_j (half the T_0 term)
+    want = [Fraction(0)] * 41
+    for k in range(41):
+        a = Fraction(comb(40, k), 3 ** (40 - k) * 2**40)
+        for j in range(k % 2, k + 1, 2):
+            want[j] += a * comb(k, (k - j) // 2) / Fraction(2 ** (k - 1) * (2 if j == 0 else 1))
+    want = np.array([float(w) for w in want])
+    for out in (got, again):
+        assert np.max(np.abs(out - want)) <= 1e-15 * np.max(np.abs(want))

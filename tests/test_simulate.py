@@ -561,3 +561,20 @@ def test_convergence_order_of_the_verifier(nodes):
     ]
     order = math.log2(errs[0] / errs[1])
     assert abs(order - 2 * nodes) < 0.25, (order, errs)
+
+
+@pytest.mark.parametrize("n", [12, 16, 20, 36, 48])
+def test_gauss_rules_are_correctly_rounded(n):
+    """Nodes and weights against mpmath (roots of P_n refined at 40 digits, weights
+    2 / ((1 - x^2) P_n'(x)^2)): within an ulp or two, where numpy's leggauss weights are off
+    by up to 1e-12 at 48 nodes."""
+    sim_module = importlib.import_module("hubbeam.simulate")
+    g, w = sim_module._gauss(n)
+    assert np.all(np.diff(g) > 0)
+    with mpmath.workdps(40):
+        for x, wt in zip(g, w, strict=True):
+            r = mpmath.findroot(lambda t: mpmath.legendre(n, t), mpmath.mpf(float(x)))
+            d = mpmath.diff(lambda t: mpmath.legendre(n, t), r)
+            assert abs(float(r) - x) <= 2 * np.spacing(abs(float(r)) + 1e-300)
+            ref = 2 / ((1 - r * r) * d * d)
+            assert abs(float((wt - ref) / ref)) < 4e-16

@@ -285,7 +285,9 @@ def _pays(degree: int, n_modes: int) -> bool:
 
 
 def _polynomial_panels(series, column: int, t0: float, t1: float, degree: int):
-    """Panels equidistributing the polynomial's phase; values sampled directly."""
+    """Panels equidistributing the polynomial's phase; values sampled directly, at the
+    lowest of :data:`_PARTS_DEGREES` (else the worst case) whose last two coefficients lie
+    within the series' own rounding (as for the parts, :func:`_local_parts`)."""
     m = panel_degree(HALF_SWING_POLYNOMIAL)
     if degree <= m:
         return None
@@ -294,9 +296,14 @@ def _polynomial_panels(series, column: int, t0: float, t1: float, degree: int):
     half = 0.5 * (edges[1:] - edges[:-1])
     if not np.all(half > 0.0):
         return None
-    x, mat, dmat = _interpolation(m)
-    values = _corrected_values(lambda t: series(t)[column], mid, half, x, dmat, t0, t1)
-    return edges, mid, half, np.ascontiguousarray(values @ mat.T)
+    noise = PARTS_NOISE * np.finfo(float).eps * float(np.sum(np.abs(series.rigid[:, column])))
+    for mc in (*(d for d in _PARTS_DEGREES if d < m), m):
+        x, mat, dmat = _interpolation(mc)
+        values = _corrected_values(lambda t: series(t)[column], mid, half, x, dmat, t0, t1)
+        coef = np.ascontiguousarray(values @ mat.T)
+        if float(np.max(np.abs(coef[:, -2:]))) <= noise:
+            break  # resolved to the series' own rounding at this degree
+    return edges, mid, half, coef
 
 
 def _corrected_values(f, mid, half, x, dmat, lo: float, hi: float) -> np.ndarray:

@@ -482,6 +482,10 @@ NOISE_SAMPLES = 257
 #: Gauss-Legendre nodes per panel of the verifying simulation; its embedded coarse rule has
 #: ``3/4`` as many (36), on the same panels and at other nodes.
 VERIFY_NODES = 48
+#: Nodes (panels times 48) above which a float64 plan that another precision may replace is
+#: checked with the fine rule alone first, the coarse rule run only if it is not refused:
+#: below, the second call's fixed cost outweighs what a refusal saves.
+EARLY_SPLIT_NODES = 8192
 #: Half the phase (radians) the verifying panels sweep of the integrand's fastest part. The
 #: coarse 36-node rule integrates ``e^{i a x}`` on ``[-1, 1]`` to below 1e-13 for ``a`` up to
 #: about 38 (the 48-node rule up to 58); at 28 both are at rounding, so their difference is
@@ -529,7 +533,9 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
 
     ``early``: when another precision would follow, a plan that misses ``x1`` by more than
     ``10 tolerance`` is refused at once (a refusal costs at most a slower plan, never a
-    wrong one): ``(error, 0, 0)``.
+    wrong one): ``(error, 0, 0)``. For a large simulation the fine rule then runs alone
+    first and the coarse one (the same 36-node rule on the same panels) only after it, so
+    that a refusal costs 48 nodes a panel instead of 84.
     """
     from .simulate import MAX_PANELS, simulate
 
@@ -537,11 +543,38 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
     floor = 1e-13 * max(float(np.max(np.abs(x0))), 1.0)  # rounding: more panels cannot help
     panels = _verify_panels(model, series, t1 - t0)
     for _ in range(3):
-        sim = simulate(model, control, x0, (t0, t1), panels=panels, nodes_per_panel=VERIFY_NODES)
-        err = _norm(sim.x_final - x1)
-        spread = sim.error_estimate
-        if early and err > 10.0 * tolerance:
-            return err, 0.0, 0.0
+        if early and panels * VERIFY_NODES > EARLY_SPLIT_NODES:
+            # the fine rule alone first: a doomed plan costs 48 nodes a panel, not 84
+            sim = simulate(
+                model,
+                control,
+                x0,
+                (t0, t1),
+                panels=panels,
+                nodes_per_panel=VERIFY_NODES,
+                error_estimate=False,
+            )
+            err = _norm(sim.x_final - x1)
+            if err > 10.0 * tolerance:
+                return err, 0.0, 0.0
+            coarse = simulate(
+                model,
+                control,
+                x0,
+                (t0, t1),
+                panels=panels,
+                nodes_per_panel=(3 * VERIFY_NODES) // 4,
+                error_estimate=False,
+            )
+            spread = _norm(coarse.x_final - sim.x_final)
+        else:
+            sim = simulate(
+                model, control, x0, (t0, t1), panels=panels, nodes_per_panel=VERIFY_NODES
+            )
+            err = _norm(sim.x_final - x1)
+            spread = sim.error_estimate
+            if early and err > 10.0 * tolerance:
+                return err, 0.0, 0.0
         if not spread > max(0.1 * tolerance, floor) or sim.panels >= MAX_PANELS // 4:
             break
         panels = 4 * sim.panels
