@@ -668,3 +668,38 @@ def test_the_verifier_panels_resolve_the_integrand():
     fine = simulate(model, _first(s), x0, (0.0, 2.0), panels=4 * panels, error_estimate=False)
     assert one.error_estimate < 1e-13
     assert np.linalg.norm(one.x_final - fine.x_final) < 1e-13
+
+
+def test_an_early_check_refuses_with_the_fine_rule_alone(monkeypatch):
+    """A large float64 check that another precision may replace runs the 48-node rule alone;
+    a wrong plan stops there, a right one then gets the 36-node rule on the same panels and
+    the same verdict as the embedded pair."""
+    import importlib
+
+    steer_module = importlib.import_module("hubbeam.steer")
+    sim_module = importlib.import_module("hubbeam.simulate")
+    model = HubBeam(BEAM, 8)
+    x0, x1 = _vibrating(model), model.state(1.0)
+    good = steer(model, x0, x1, 0.0, 2.0)._control
+    wrong = type(good)(good.t0, good.t1, 1.01 * good.rigid, good.modal, good.omega)
+    monkeypatch.setattr(steer_module, "EARLY_SPLIT_NODES", 1000)  # a small model stands in
+    assert steer_module._verify_panels(model, good, 2.0) * 48 > 1000
+    calls = []
+    original = sim_module.simulate
+
+    def spy(*args, **kw):
+        calls.append((kw.get("nodes_per_panel"), kw.get("error_estimate", True), kw["panels"]))
+        return original(*args, **kw)
+
+    monkeypatch.setattr(sim_module, "simulate", spy)
+    err, sim_err, noise = steer_module._verify(model, wrong, x0, x1, 0.0, 2.0, 1e-9, early=True)
+    assert err > 1e-8 and sim_err == noise == 0.0
+    assert [c[:2] for c in calls] == [(48, False)]
+    calls.clear()
+    split = steer_module._verify(model, good, x0, x1, 0.0, 2.0, 1e-9, early=True)
+    assert [c[:2] for c in calls] == [(48, False), (36, False)] and calls[0][2] == calls[1][2]
+    calls.clear()
+    embedded = steer_module._verify(model, good, x0, x1, 0.0, 2.0, 1e-9)
+    assert [c[:2] for c in calls] == [(48, True)]
+    assert split[0] == embedded[0]  # the same fine rule on the same panels
+    assert split[1] < 1e-11 and embedded[1] < 1e-11
