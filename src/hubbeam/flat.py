@@ -210,20 +210,15 @@ def _product_apply(be, p, pairs: list):
     if not real and _rotatable(flint, pairs):
         # 1 + i a z + b z^2 = 1 + a w - b w^2 in w = i z: a product tree of real factors,
         # then q_k = Q_k i^k
-        layer = [
-            flint.arb_poly(
-                [1, 0 if a1 is None else a1.imag, -(a2 if isinstance(a2, flint.arb) else a2.real)]
-            )
-            for a1, a2 in pairs
-        ]
+        q = _real_tree(flint, pairs)
     else:
         layer = [kind([1, zero if a1 is None else a1, a2]) for a1, a2 in pairs]
-    while len(layer) > 1:  # product tree
-        nxt = [layer[i] * layer[i + 1] for i in range(0, len(layer) - 1, 2)]
-        if len(layer) % 2:
-            nxt.append(layer[-1])
-        layer = nxt
-    q = layer[0]
+        while len(layer) > 1:  # product tree
+            nxt = [layer[i] * layer[i + 1] for i in range(0, len(layer) - 1, 2)]
+            if len(layer) % 2:
+                nxt.append(layer[-1])
+            layer = nxt
+        q = layer[0]
     if isinstance(q, flint.arb_poly) and not real:
         turn = (flint.acb(1), flint.acb(0, 1), flint.acb(-1), flint.acb(0, -1))
         q = flint.acb_poly([c * turn[k % 4] for k, c in enumerate(q.coeffs())])
@@ -324,6 +319,24 @@ def modal_control(be, sc: Scalars, j: int, s):
     if sc.lam is None:
         return g * (-1 / (wj * wj * wj * sc.b[j]))
     return g * (_inv_lam2(sc, j) / (wj * sc.b[j]))
+
+
+def _real_tree(flint, pairs: list):
+    """``Q(w) = prod (1 + a w - b w^2)`` for factors ``1 + i a z + b z^2`` (``w = i z``)."""
+    layer = [
+        flint.arb_poly(
+            [1, 0 if a1 is None else a1.imag, -(a2 if isinstance(a2, flint.arb) else a2.real)]
+        )
+        for a1, a2 in pairs
+    ]
+    if not layer:
+        return flint.arb_poly([1])
+    while len(layer) > 1:
+        nxt = [layer[i] * layer[i + 1] for i in range(0, len(layer) - 1, 2)]
+        if len(layer) % 2:
+            nxt.append(layer[-1])
+        layer = nxt
+    return layer[0]
 
 
 def modal_controls_float64(
