@@ -477,8 +477,8 @@ def _norm(x: np.ndarray) -> float:
 
 
 #: Uniform times at which the control's float64 evaluation noise is measured (its RMS to
-#: about 5%; the margin taken is 2x).
-NOISE_SAMPLES = 257
+#: about 6%; the margin taken is 2x).
+NOISE_SAMPLES = 129
 #: Gauss-Legendre nodes per panel of the verifying simulation; its embedded coarse rule has
 #: ``3/4`` as many (36), on the same panels and at other nodes.
 VERIFY_NODES = 48
