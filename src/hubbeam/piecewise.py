@@ -15,7 +15,10 @@ sweeping ``2 a`` radians; a series with oscillating parts gets equal panels swee
 end panels, where it is largest. The degree per panel for a half swing ``a``,
 ``m = 1.05 a + 8 a^(1/3) + 16``, is where the Chebyshev coefficients ``2 J_k(a)`` of
 ``e^{i a x}`` on ``[-1, 1]`` have fallen below ``1e-17`` (checked for ``a`` in 4..64), with
-a margin for the polynomial factors. The largest of the last four coefficients over all
+a margin for the polynomial factors. That is the degree a worst-case polynomial (``T_d``
+itself) needs; a polynomial alone, and the non-oscillating parts of a series with
+oscillating ones, are far smoother, and take the lowest of a few lower degrees whose last
+two coefficients lie within their own float64 rounding (``16 eps sum |c_k|``). The largest of the last four coefficients over all
 panels is measured (:attr:`PiecewiseChebyshev.tail`); above ``1e-12`` of the largest
 coefficient the re-expansion is not used, nor where the direct evaluation is cheap (low
 degree, few oscillating parts: :func:`_pays`).
