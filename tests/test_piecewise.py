@@ -100,14 +100,14 @@ def test_a_low_degree_series_is_not_reexpanded(kind):
 
 def test_an_unresolved_series_is_not_reexpanded(monkeypatch):
     """The measured tail decides: a degree far too low for the panels is refused."""
-    model = HubBeam(BEAM, 8)
+    model = HubBeam(BEAM, 12)
     series = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)._control
     monkeypatch.setattr(pw, "panel_degree", lambda a: 4)
     assert pw.reexpand(series) is None
 
 
 def test_the_plan_returns_the_function_it_verified():
-    model = HubBeam(BEAM, 8)
+    model = HubBeam(BEAM, 12)
     m = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)
     p = m._control.piecewise
     assert p is not None
@@ -135,7 +135,7 @@ def test_a_wrong_reexpansion_is_refused(monkeypatch, kind):
 
 
 def test_rounding_noise_is_measured_against_longdouble():
-    model = HubBeam(BEAM, 8)
+    model = HubBeam(BEAM, 12)
     p = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)._control.piecewise
     noise = p.rounding_noise()
     peak = np.max(np.abs(p(np.linspace(0.0, 2.0, 1001))))

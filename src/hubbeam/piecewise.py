@@ -18,10 +18,11 @@ end panels, where it is largest. The degree per panel for a half swing ``a``,
 a margin for the polynomial factors. That is the degree a worst-case polynomial (``T_d``
 itself) needs; a polynomial alone, and the non-oscillating parts of a series with
 oscillating ones, are far smoother, and take the lowest of a few lower degrees whose last
-two coefficients lie within their own float64 rounding (``16 eps sum |c_k|``). The largest of the last four coefficients over all
-panels is measured (:attr:`PiecewiseChebyshev.tail`); above ``1e-12`` of the largest
-coefficient the re-expansion is not used, nor where the direct evaluation is cheap (low
-degree, few oscillating parts: :func:`_pays`).
+two coefficients lie within their own float64 rounding (``16 eps sum |c_k|``). The largest
+of the last four coefficients over all panels is measured
+(:attr:`PiecewiseChebyshev.tail`); above ``1e-12`` of the largest coefficient the
+re-expansion is not used, nor where the direct evaluation is cheap (low degree, few
+oscillating parts: :func:`_pays`).
 
 Samples. Values at the Chebyshev points are formed as accurately as the direct evaluation
 forms them: the points ``mid + h x_l`` are represented exactly (two-product, two-sum) and
@@ -271,12 +272,15 @@ def reexpand(series, column: int = 0) -> PiecewiseChebyshev | None:
 
 
 #: Work per point (in multiply-adds, roughly) above which the re-expansion pays: measured
-#: on the plans of benchmarks/bench_speed.py, where the simulator evaluates the control at
-#: a few times more points than the re-expansion samples it, at about 4 ``m`` operations a
-#: point against ``3 d`` (a polynomial of degree ``d``) or ``(2 N + 1)(d + 1) / 2 + 40 N +
-#: 2 d`` (with ``N`` oscillating parts) for the direct evaluation.
+#: on the plans of benchmarks/bench_speed.py, where the verifying simulation evaluates the
+#: control at about 1.5 times (oscillating parts) to several times (a polynomial) as many
+#: points as the re-expansion samples it, at about 4 ``m`` operations a point against
+#: ``3 d`` (a polynomial of degree ``d``) or ``(2 N + 1)(d + 1) / 2 + 40 N + 2 d`` (with
+#: ``N`` oscillating parts) for the direct evaluation. With oscillating parts the break-even
+#: lies between N = 8 (direct faster on the unit beam and the lab arm, T = 1 and 2) and
+#: N = 12 (the re-expansion faster in three cases of four).
 _DIRECT_WORK_POLYNOMIAL = 190
-_DIRECT_WORK_MODAL = 600
+_DIRECT_WORK_MODAL = 1500
 
 
 def _pays(degree: int, n_modes: int) -> bool:
