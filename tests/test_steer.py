@@ -703,3 +703,48 @@ def test_an_early_check_refuses_with_the_fine_rule_alone(monkeypatch):
     assert [c[:2] for c in calls] == [(48, True)]
     assert split[0] == embedded[0]  # the same fine rule on the same panels
     assert split[1] < 1e-11 and embedded[1] < 1e-11
+
+
+def test_a_float64_plan_predicted_to_miss_is_not_simulated(monkeypatch):
+    """In "auto", a float64 plan whose conversion rounding is predicted to miss rtol by more
+    than SKIP_FACTOR goes straight to multiprecision; forced float64 is still simulated."""
+    import importlib
+
+    steer_module = importlib.import_module("hubbeam.steer")
+    calls = []
+    original = steer_module._verify
+
+    def spy(model, series, *args, **kw):
+        calls.append(type(series).__name__)
+        return original(model, series, *args, **kw)
+
+    monkeypatch.setattr(steer_module, "_verify", spy)
+    model = HubBeam(BEAM, 40)
+    m = rest_to_rest(model, 1.0, 1.0)
+    label, predicted = m.verification.attempts[0]
+    assert label == "float64" and predicted > steer_module.SKIP_FACTOR * 1e-9
+    assert len(calls) == len(m.verification.attempts) - 1  # the float64 plan was not simulated
+    calls.clear()
+    with pytest.raises(PrecisionError):
+        rest_to_rest(model, 1.0, 1.0, precision="float64")
+    assert len(calls) == 1
+
+
+@pytest.mark.parametrize("kind", ["rest", "vibrating"])
+def test_the_prediction_tracks_the_float64_error(kind):
+    """The predicted effect of a float64 plan's own rounding and its verified error agree to
+    within the band measured on the benchmark plans (0.07-4.2), widened 3x."""
+    import importlib
+
+    from hubbeam.trajectory import Problem, default_family
+
+    steer_module = importlib.import_module("hubbeam.steer")
+    for n in (10, 20, 30):
+        model = HubBeam(BEAM, n)
+        x0 = model.state(0.0) if kind == "rest" else _vibrating(model)
+        x1 = model.state(1.0)
+        problem = Problem(model.omega, model.b, x0, x1, 0.0, 1.0)
+        series = steer_module._in_backend("float64", default_family(problem), problem, "control")
+        err = steer_module._verify(model, series, x0, x1, 0.0, 1.0, 1.0)[0]
+        predicted = steer_module._predicted_effect(model, series, 1.0)
+        assert 0.02 < err / predicted < 13.0, (n, err, predicted)

@@ -100,6 +100,20 @@ class Float64Backend:
             return mat @ np.ascontiguousarray(c.real) + 1j * (mat @ np.ascontiguousarray(c.imag))
         return mat @ c
 
+    def conversion_rounding(self, polys: list, weights=None) -> float:
+        """``eps sum_k (|M| sum_i w_i |b_i|)_k``: what the rounding of :meth:`chebyshev`'s
+        map ``M`` (Bernstein to Chebyshev) does to the values of ``sum_i w_i p_i``, for
+        random rounding (the worst case is ``degree`` times more). It is where the float64
+        plans' own error comes from: the verified error of the rest-to-rest plans of
+        benchmarks/bench_speed.py is 0.2 to 11 times it."""
+        if not polys:
+            return 0.0
+        c = np.stack([self.fit(p) for p in polys], axis=-1)
+        size = np.abs(c.real) + np.abs(c.imag) if np.iscomplexobj(c) else np.abs(c)
+        w = np.ones(len(polys)) if weights is None else np.abs(np.asarray(weights))
+        spread = np.abs(bz.chebyshev_matrix(self.degree)) @ (size @ w)
+        return float(np.finfo(float).eps * np.sum(spread))
+
     def values(self, p: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """``p(tau)`` (de Casteljau) at an array of ``tau`` in ``[0, 1]``."""
         return bz.evaluate(p, tau)

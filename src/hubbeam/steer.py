@@ -79,7 +79,9 @@ class Verification:
         The tolerance that was asked for.
     attempts : tuple of (str, float)
         Each precision tried and the relative error it reached (``inf`` if it could not
-        produce a plan).
+        produce a plan). A float64 plan that was not simulated because its own rounding was
+        predicted to miss ``rtol`` (when a multiprecision plan follows) shows that
+        prediction.
     """
 
     terminal_error: float
@@ -584,6 +586,30 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
     return err, spread + noise, noise
 
 
+#: A float64 plan whose predicted error (:func:`_predicted_effect`) exceeds this many times
+#: the tolerance is not verified when a multiprecision plan would follow: measured on the
+#: plans of benchmarks/bench_speed.py, the verified error is 0.07 to 4.2 times the
+#: prediction, so 2 skips the plans that fail (unit beam, T = 1, N = 26-29 and from 31) and
+#: a few that would pass narrowly (N = 30), at the cost of a slower plan, never a wrong one.
+SKIP_FACTOR = 2.0
+
+
+def _predicted_effect(model: HubBeam, series: ModalSeries, T: float) -> float:
+    """What the float64 synthesis's own rounding is predicted to do to ``x(t1)``.
+
+    ``conversion_rounding`` (the rounding of the Bernstein-to-Chebyshev conversion, which
+    dominates the error of float64 plans: :meth:`hubbeam.precision.Float64Backend.
+    conversion_rounding`) moves ``v`` by about that much; over ``T`` that moves the
+    rates by ``T`` times it and the angle by ``T^2`` times it, through ``b`` as in
+    :func:`_noise_effect`. 0 where the series carries no estimate.
+    """
+    rounding = getattr(series, "conversion_rounding", None)
+    if rounding is None:
+        return 0.0
+    gain = max(1.0, T) * math.sqrt(1.0 + float(np.sum(np.asarray(model.b) ** 2)))
+    return T * gain * float(rounding)
+
+
 def _noise_effect(model: HubBeam, series: ModalSeries, T: float) -> float:
     """What the float64 evaluation noise of the control can do to ``x(t1)`` (absolute).
 
@@ -747,6 +773,10 @@ def steer(
         tock = time.perf_counter()
         synthesis += tock - tick
         early = prec == "float64" and len(schedule) > 1
+        predicted = _predicted_effect(model, series, tb - ta) if early else 0.0
+        if predicted > SKIP_FACTOR * rtol * scale:
+            attempts.append((label, predicted / scale))  # not simulated: its prediction
+            continue
         err, sim_err, noise = _verify(model, series, pa, pb, ta, tb, rtol * scale, early)
         verifying += time.perf_counter() - tock
         bound = err + sim_err  # the simulator's own error counts against the plan

@@ -87,10 +87,19 @@ class Problem:
 
 
 def _series(be, problem: Problem, rigid: list, modal: dict[int, list] | None) -> ModalSeries:
-    """Float64 series from backend polynomials (``modal[j]`` already excludes ``E_j``)."""
+    """Float64 series from backend polynomials (``modal[j]`` already excludes ``E_j``).
+
+    From the float64 backend the series also carries ``conversion_rounding``
+    (:meth:`~hubbeam.precision.Float64Backend.conversion_rounding` of its first column,
+    each oscillating part weighted by ``|E_j|``): :func:`hubbeam.steer.steer` skips the
+    verification of a float64 plan that it predicts to miss ``rtol``."""
     r = be.chebyshev(rigid)
+    estimate = getattr(be, "conversion_rounding", None)
     if not modal:
-        return ModalSeries(problem.t0, problem.t1, r)
+        out = ModalSeries(problem.t0, problem.t1, r)
+        if estimate is not None:
+            object.__setattr__(out, "conversion_rounding", estimate(rigid[:1]))
+        return out
     m, k = r.shape
     g = np.zeros((m, problem.n_modes, k), dtype=complex)
     weights = _mode_weights(problem)
@@ -99,8 +108,14 @@ def _series(be, problem: Problem, rigid: list, modal: dict[int, list] | None) ->
     g[:, js, :] = coef * weights[js][None, :, None]
     if problem.damped:
         lam = problem.exponents
-        return ModalSeries(problem.t0, problem.t1, r, g, lam.imag.copy(), -lam.real)
-    return ModalSeries(problem.t0, problem.t1, r, g, problem.omega)
+        out = ModalSeries(problem.t0, problem.t1, r, g, lam.imag.copy(), -lam.real)
+    else:
+        out = ModalSeries(problem.t0, problem.t1, r, g, problem.omega)
+    if estimate is not None:
+        first = [rigid[0], *(modal[j][0] for j in js)]
+        value = estimate(first, [1.0, *np.abs(weights[js])])
+        object.__setattr__(out, "conversion_rounding", value)
+    return out
 
 
 def _mode_weights(problem: Problem) -> np.ndarray:
