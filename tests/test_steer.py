@@ -748,3 +748,51 @@ def test_the_prediction_tracks_the_float64_error(kind):
         err = steer_module._verify(model, series, x0, x1, 0.0, 1.0, 1.0)[0]
         predicted = steer_module._predicted_effect(model, series, 1.0)
         assert 0.02 < err / predicted < 13.0, (n, err, predicted)
+
+
+@pytest.mark.parametrize(("n", "spread", "T"), [(3, 10, 10.0), (4, 12, 10.0), (2, 40, 5.0)])
+def test_the_verifier_bound_covers_a_high_degree_plan(n, spread, T):
+    """Where the polynomial's degree, not the modes, sets the panels, the verifier's bound
+    (48-node error plus the distance to the 36-node rule) still covers the error of a
+    converged simulation (64 nodes on 1000-3000 panels)."""
+    import importlib
+
+    from hubbeam import simulate
+    from hubbeam.trajectory import SmoothTransition
+
+    steer_module = importlib.import_module("hubbeam.steer")
+    model = HubBeam.from_modal(np.linspace(1.0, 3.0, n), 0.3 * np.ones(n))
+    x0, x1 = model.state(0.0), model.state(1.0)
+    family = FreeMotionBlend(SmoothTransition(spread))
+    m = steer(model, x0, x1, 0.0, T, trajectory=family)
+    s = m._control
+    err, sim_err, noise = steer_module._verify(model, s, x0, x1, 0.0, T, 1e-9)
+    converged = [
+        np.linalg.norm(
+            simulate(model, m.control, x0, (0.0, T), panels=p, nodes_per_panel=64).x_final - x1
+        )
+        for p in (1000, 3000)
+    ]
+    assert abs(converged[0] - converged[1]) < 0.01 * converged[1]  # converged
+    assert err + (sim_err - noise) >= 0.99 * converged[1]
+
+
+def test_a_skipped_float64_plan_is_verified_when_no_other_forms(monkeypatch):
+    """If no multiprecision plan forms, the float64 plan skipped on its prediction is
+    simulated after all, and the error names what it verified to."""
+    import importlib
+
+    from hubbeam.precision import InsufficientPrecision
+
+    steer_module = importlib.import_module("hubbeam.steer")
+    real = steer_module._in_backend
+
+    def no_bits(precision, family, problem, method):
+        if precision != "float64":
+            raise InsufficientPrecision("stand-in: no ball plan forms")
+        return real(precision, family, problem, method)
+
+    monkeypatch.setattr(steer_module, "_in_backend", no_bits)
+    with pytest.raises(PrecisionError, match="does not meet") as info:
+        rest_to_rest(HubBeam(BEAM, 40), 1.0, 1.0)
+    assert "predicted" not in str(info.value) and "float64: " in str(info.value)

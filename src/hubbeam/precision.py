@@ -104,8 +104,9 @@ class Float64Backend:
         """``eps sum_k (|M| sum_i w_i |b_i|)_k``: what the rounding of :meth:`chebyshev`'s
         map ``M`` (Bernstein to Chebyshev) does to the values of ``sum_i w_i p_i``, for
         random rounding (the worst case is ``degree`` times more). It is where the float64
-        plans' own error comes from: the verified error of the rest-to-rest plans of
-        benchmarks/bench_speed.py is 0.2 to 11 times it."""
+        plans' own error comes from: the verified error of the plans of
+        benchmarks/bench_speed.py is 0.07 to 4.2 times it, carried to ``x(t1)``
+        (:func:`hubbeam.steer._predicted_effect`)."""
         if not polys:
             return 0.0
         c = np.stack([self.fit(p) for p in polys], axis=-1)

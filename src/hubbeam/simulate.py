@@ -376,7 +376,6 @@ def _check_breakpoints(value: object, t0: float, t1: float) -> np.ndarray:
 
 
 @lru_cache(maxsize=16)
-@lru_cache(maxsize=16)
 def _gauss(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre rule on ``[-1, 1]``: increasing nodes, weights (read-only), correctly
     rounded: python-flint's enclosures of the roots of ``P_n`` and of their weights

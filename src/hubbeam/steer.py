@@ -479,8 +479,10 @@ def _norm(x: np.ndarray) -> float:
 
 
 #: Uniform times at which the control's float64 evaluation noise is measured (its RMS to
-#: about 6%; the margin taken is 2x).
-NOISE_SAMPLES = 129
+#: about 6%; the margin taken is 2x). Not ``2^k + 1``: at those times ``x = 2 tau - 1`` is a
+#: dyadic fraction, where the Chebyshev evaluation is unusually accurate (4x below its RMS
+#: elsewhere, measured) and the noise would be underestimated.
+NOISE_SAMPLES = 130
 #: Gauss-Legendre nodes per panel of the verifying simulation; its embedded coarse rule has
 #: ``3/4`` as many (36), on the same panels and at other nodes.
 VERIFY_NODES = 48
@@ -502,8 +504,18 @@ def _verify_panels(model: HubBeam, series: ModalSeries, span: float) -> int:
     plus the fastest oscillating part of the control (its decay counted as a rate), and a
     polynomial part of degree ``d`` adds, on the end panels of width ``h``, the phase
     ``d arccos(1 - 2 h / T) ~ 2 d sqrt(h / T)``; each panel sweeps at most
-    ``2 VERIFY_HALF_SWING`` of either.
+    ``2 VERIFY_HALF_SWING`` of either, so ``(d / VERIFY_HALF_SWING)^2`` panels at least. An
+    end panel where both reach that sweeps at most ``4 VERIFY_HALF_SWING = 112`` rad, within
+    the 48-node rule's reach (about 116 rad at 1e-13) though beyond the 36-node rule's: the
+    difference of the two is then pessimistic, never low.
+
+    Raises
+    ------
+    ValueError
+        If that needs more than the simulator's ``MAX_PANELS``.
     """
+    from .simulate import MAX_PANELS
+
     rate = float(np.max(model.omega))
     decay = getattr(model, "zeta", None)
     if decay is not None:
@@ -514,10 +526,14 @@ def _verify_panels(model: HubBeam, series: ModalSeries, span: float) -> int:
             rate += float(np.max(series.decay))
     degree = series.rigid.shape[0] - 1
     a = VERIFY_HALF_SWING
-    wanted = max(2.0, rate * span / (2.0 * a), (degree / a) ** 2 / 4.0)
-    from .simulate import MAX_PANELS
-
-    return int(min(math.ceil(wanted), MAX_PANELS))
+    wanted = max(2.0, rate * span / (2.0 * a), (degree / a) ** 2)
+    if not wanted <= MAX_PANELS:
+        raise ValueError(
+            f"verifying this plan needs {wanted:.3g} panels (more than {MAX_PANELS}): the "
+            "fastest mode times the duration is too large; use fewer modes or a shorter "
+            "maneuver"
+        )
+    return math.ceil(wanted)
 
 
 def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early: bool = False):
@@ -589,8 +605,10 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
 #: A float64 plan whose predicted error (:func:`_predicted_effect`) exceeds this many times
 #: the tolerance is not verified when a multiprecision plan would follow: measured on the
 #: plans of benchmarks/bench_speed.py, the verified error is 0.07 to 4.2 times the
-#: prediction, so 2 skips the plans that fail (unit beam, T = 1, N = 26-29 and from 31) and
-#: a few that would pass narrowly (N = 30), at the cost of a slower plan, never a wrong one.
+#: prediction, so 2 skips the plans that fail there (unit beam, T = 1, N = 26-29 and from
+#: 31) and some that would pass (N = 30: 4.9e-10 against a prediction of 2.5e-9), at the
+#: cost of a slower plan, never a wrong one. Should no multiprecision plan form, the
+#: skipped one is verified after all.
 SKIP_FACTOR = 2.0
 
 
@@ -608,6 +626,14 @@ def _predicted_effect(model: HubBeam, series: ModalSeries, T: float) -> float:
         return 0.0
     gain = max(1.0, T) * math.sqrt(1.0 + float(np.sum(np.asarray(model.b) ** 2)))
     return T * gain * float(rounding)
+
+
+def _tried(attempts: list, predicted_at: int | None) -> str:
+    """``"float64: 2.5e-09 (predicted, not simulated), arb448: 3.1e-12"``."""
+    return ", ".join(
+        f"{p}: {e:.1e}" + (" (predicted, not simulated)" if i == predicted_at else "")
+        for i, (p, e) in enumerate(attempts)
+    )
 
 
 def _noise_effect(model: HubBeam, series: ModalSeries, T: float) -> float:
@@ -759,6 +785,7 @@ def steer(
 
     attempts: list[tuple[str, float]] = []
     best = None
+    skipped = None  # a float64 plan not simulated (its predicted error), kept as a last resort
     synthesis = verifying = 0.0
     schedule = _precisions(precision, problem.n_modes, degree)
     for prec in schedule:
@@ -776,6 +803,7 @@ def steer(
         predicted = _predicted_effect(model, series, tb - ta) if early else 0.0
         if predicted > SKIP_FACTOR * rtol * scale:
             attempts.append((label, predicted / scale))  # not simulated: its prediction
+            skipped = (prec, label, series, len(attempts) - 1)
             continue
         err, sim_err, noise = _verify(model, series, pa, pb, ta, tb, rtol * scale, early)
         verifying += time.perf_counter() - tock
@@ -789,6 +817,17 @@ def steer(
         previous = [e for p, e in attempts[:-1] if p != "float64" and np.isfinite(e)]
         if prec != "float64" and previous and rel > 0.5 * min(previous):
             break  # more bits no longer help: the limit is elsewhere (simulator, float64 output)
+    if best is None and skipped is not None:  # no multiprecision plan formed: verify it
+        prec, label, series, at = skipped
+        tock = time.perf_counter()
+        err, sim_err, noise = _verify(model, series, pa, pb, ta, tb, rtol * scale)
+        verifying += time.perf_counter() - tock
+        bound = err + sim_err
+        rel = bound / scale if np.isfinite(bound) else float("inf")
+        attempts[at] = (label, rel)
+        skipped = None
+        best = (rel, err, prec, label, series, sim_err, noise)
+    predicted_at = None if skipped is None else skipped[3]
     if best is None:
         tried = ", ".join(p for p, _ in attempts)
         need = bit_schedule(2 * degree + 192)[0]
@@ -820,7 +859,7 @@ def steer(
             )
         raise PrecisionError(
             f"the verified terminal error {rel:.2e} (relative, best at {label}) does not meet "
-            f"rtol={rtol:.1e}; tried {', '.join(f'{p}: {e:.1e}' for p, e in attempts)}. "
+            f"rtol={rtol:.1e}; tried {_tried(attempts, predicted_at)}. "
             "Use fewer modes, a longer maneuver, or a looser rtol (the simulator that "
             f"verifies the plan is itself accurate to about {sim_err / scale:.0e}).{hint}",
             rel,
