@@ -56,6 +56,10 @@ HALF_SWING_MODAL = 12.0
 HALF_SWING_POLYNOMIAL = 6.0
 #: Largest accepted ``tail / max |coefficient|``.
 MAX_TAIL = 1e-12
+#: A series with oscillating parts keeps the Bessel degree (:func:`bessel_degree`) where its
+#: last two coefficients stay below this of the largest (64 eps; measured at rounding, 1e-15
+#: to 8e-15, on the plans of benchmarks/bench_speed.py), else takes :func:`panel_degree`.
+MODAL_TAIL = 64 * 2.0**-52
 #: Most panels built (beyond, the direct evaluation is used).
 MAX_PANELS = 200_000
 #: Shortest accepted panel half width relative to ``max(|t0|, |t1|)`` (below, float64
@@ -70,6 +74,13 @@ _CHUNK = 4096
 def panel_degree(a: float) -> int:
     """Chebyshev degree per panel for a half swing of ``a`` radians (module docstring)."""
     return math.ceil(1.05 * a + 8.0 * a ** (1.0 / 3.0) + 16.0)
+
+
+def bessel_degree(a: float) -> int:
+    """``ceil(1.1 a + 9 a^(1/3) + 6)``: from this ``k`` on, ``|J_k(a)| < 1e-17`` (checked
+    against scipy's ``jv`` for ``a`` in 4..24), the degree ``e^{i a x}`` needs on ``[-1, 1]``
+    without :func:`panel_degree`'s margin for the polynomial factors."""
+    return math.ceil(1.1 * a + 9.0 * a ** (1.0 / 3.0) + 6.0)
 
 
 @lru_cache(maxsize=8)
@@ -345,14 +356,14 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
     :data:`HALF_SWING_PARTS`) at the lowest degree ``m_c`` that resolves them to their own
     rounding (:func:`_local_parts`), which makes each of them ``O(m_c)`` per point. The
     points are visited in increasing order, so those of one panel of ``x`` are contiguous
-    and each panel is one matrix product. All
-    panels of ``t`` have the same half width ``h``, so that at the Chebyshev point
-    ``mid_p + h x_l`` the oscillating factor is the product of ``e^{i w_j (mid_p - t0)}``
-    (per panel, phase reduced exactly as in the direct evaluation) and
-    ``e^{i w_j h x_l}`` (one matrix, its phase in double-double).
+    and each panel is one matrix product. All panels of ``t`` have the same half width
+    ``h``, so that at the Chebyshev point ``mid_p + h x_l`` the oscillating factor is the
+    product of ``e^{i w_j (mid_p - t0)}`` (per panel, phase reduced exactly as in the direct
+    evaluation) and
+    ``e^{i w_j h x_l}`` (one matrix, its phase in double-double). The degree is first the
+    Bessel bound :func:`bessel_degree`, then :func:`panel_degree` if the last two
+    coefficients are above :data:`MODAL_TAIL` of the largest.
     """
-    from .flat import _chebyshev_rows, _reduced_phase
-
     span = t1 - t0
     omega = np.asarray(series.omega, dtype=float)
     decay = None if series.decay is None else np.asarray(series.decay, dtype=float)
@@ -369,8 +380,7 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
     # the polynomial parts add their own phase, most on the end panels
     theta = np.arccos(np.clip(2.0 * (edges - t0) / span - 1.0, -1.0, 1.0))
     poly = 0.5 * degree * float(np.max(theta[:-1] - theta[1:]))
-    m = panel_degree(rate * h + poly)
-    x, mat, _ = _interpolation(m)
+    worst = panel_degree(rate * h + poly)
 
     # non-oscillating parts of this column: rows R, Re G_j, Im G_j
     n_modes, k = omega.size, series.rigid.shape[1]
@@ -383,6 +393,27 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
         return None
     xe, xm, xh, local = built
 
+    # the degree e^{i a x} needs (the Bessel bound), then the margin of panel_degree if the
+    # last two coefficients are not yet at rounding (MODAL_TAIL of the largest)
+    low = bessel_degree(rate * h + poly)
+    for m in (low, worst) if low < worst else (worst,):
+        x, mat, _ = _interpolation(m)
+        values = _modal_values(omega, decay, h, mid, t0, span, x, (xe, xm, xh, local))
+        coef = np.ascontiguousarray(values[:, ::-1] @ mat.T)
+        if np.max(np.abs(coef[:, -2:])) <= MODAL_TAIL * np.max(np.abs(coef)):
+            break
+    half = np.full(n_pan, h)
+    return edges, mid, half, coef
+
+
+def _modal_values(omega, decay, h, mid, t0, span, x, parts):
+    """The control at the Chebyshev points ``mid_p + h x_l`` of every panel, shape
+    (panels, m + 1), the points of a panel in increasing order (``x`` reversed)."""
+    from .flat import _chebyshev_rows, _reduced_phase
+
+    xe, xm, xh, local = parts
+    n_modes, m = omega.size, x.size - 1
+    n_pan = mid.size
     # e^{i w_j h x_l} in double-double, and its decay, at the points in increasing order
     xa = x[::-1].copy()
     c_hi, c_lo = _two_prod(omega, h)
@@ -422,8 +453,7 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
         val = at[0] + np.einsum("ncl,ncl->cl", e.real, at[1 : 1 + n_modes])
         val -= np.einsum("ncl,ncl->cl", e.imag, at[1 + n_modes :])
         values[a : a + c] = val
-    half = np.full(n_pan, h)
-    return edges, mid, half, np.ascontiguousarray(values[:, ::-1] @ mat.T)
+    return values
 
 
 #: Degrees tried for the local re-expansions of the non-oscillating parts, in order; the
