@@ -188,3 +188,16 @@ def test_the_parts_take_the_lowest_degree_that_resolves_them():
         scale = np.abs(parts).sum(axis=1)[:, None]
         allowed = 1e-14 * scale + 4 * np.finfo(float).eps * np.abs(xs) * slope
         assert np.all(np.abs(got - want) <= allowed)
+
+
+def test_the_bessel_degree_is_where_the_coefficients_of_the_phase_end():
+    """From bessel_degree(a) on, |J_k(a)| (half the Chebyshev coefficients of e^{i a x}) stays
+    below 1e-17 (scipy's jv), and one degree less is not always enough."""
+    from scipy.special import jv
+
+    tight = 0
+    for a in (2.0, 4.0, 8.0, 12.0, 16.0, 20.0, 24.0, 32.0):
+        k = pw.bessel_degree(a)
+        assert np.all(np.abs(jv(np.arange(k, k + 40), a)) < 1e-17), a
+        tight += bool(np.abs(jv(k - 2, a)) >= 1e-17)
+    assert tight >= 4
