@@ -176,7 +176,7 @@ def test_the_parts_take_the_lowest_degree_that_resolves_them():
     for parts, low in ((smooth, True), (rough, False)):
         edges, mid, half, local = pw._local_parts(parts, parts.shape[1] - 1)
         degree = local.shape[2] - 1
-        worst = pw.panel_degree(pw.HALF_SWING_PARTS)
+        worst = pw.panel_degree(pw.HALF_SWING_POLYNOMIAL)
         assert (degree < worst) if low else (degree == worst)
         g = np.clip(np.searchsorted(edges, xs, side="right") - 1, 0, mid.size - 1)
         got = np.array(

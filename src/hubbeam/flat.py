@@ -212,13 +212,7 @@ def _product_apply(be, p, pairs: list):
         # then q_k = Q_k i^k
         q = _real_tree(flint, pairs)
     else:
-        layer = [kind([1, zero if a1 is None else a1, a2]) for a1, a2 in pairs]
-        while len(layer) > 1:  # product tree
-            nxt = [layer[i] * layer[i + 1] for i in range(0, len(layer) - 1, 2)]
-            if len(layer) % 2:
-                nxt.append(layer[-1])
-            layer = nxt
-        q = layer[0]
+        q = _tree([kind([1, zero if a1 is None else a1, a2]) for a1, a2 in pairs])
     if isinstance(q, flint.arb_poly) and not real:
         turn = (flint.acb(1), flint.acb(0, 1), flint.acb(-1), flint.acb(0, -1))
         q = flint.acb_poly([c * turn[k % 4] for k, c in enumerate(q.coeffs())])
@@ -252,10 +246,7 @@ def _borel_reversed(be, flint, p, d: int, kind):
     for m in range(1, d + 1):
         fact.append(fact[-1] * m)
     rev = kind([coeffs[d - i] * fact[d - i] for i in range(d + 1)])
-    try:
-        be._borel_cache = (p, kind, rev, fact)
-    except AttributeError:  # a backend with __slots__: no cache
-        pass
+    be._borel_cache = (p, kind, rev, fact)
     return rev, fact
 
 
@@ -323,14 +314,20 @@ def modal_control(be, sc: Scalars, j: int, s):
 
 def _real_tree(flint, pairs: list):
     """``Q(w) = prod (1 + a w - b w^2)`` for factors ``1 + i a z + b z^2`` (``w = i z``)."""
-    layer = [
-        flint.arb_poly(
-            [1, 0 if a1 is None else a1.imag, -(a2 if isinstance(a2, flint.arb) else a2.real)]
-        )
-        for a1, a2 in pairs
-    ]
-    if not layer:
+    if not pairs:
         return flint.arb_poly([1])
+    return _tree(
+        [
+            flint.arb_poly(
+                [1, 0 if a1 is None else a1.imag, -(a2 if isinstance(a2, flint.arb) else a2.real)]
+            )
+            for a1, a2 in pairs
+        ]
+    )
+
+
+def _tree(layer: list):
+    """The product of the polynomials of ``layer`` (not empty), pairwise (a product tree)."""
     while len(layer) > 1:
         nxt = [layer[i] * layer[i + 1] for i in range(0, len(layer) - 1, 2)]
         if len(layer) % 2:
@@ -465,6 +462,10 @@ class ModalSeries:
         Decay rates ``zeta_j w_j`` of damped oscillating parts: the factor
         ``e^{i w_j (t - t0)}`` becomes ``e^{(-decay_j + i w_j)(t - t0)}``, ``w_j`` being
         the damped frequencies. None: undamped.
+    conversion_rounding : float or None
+        For a float64 plan, what the rounding of its Bernstein-to-Chebyshev conversion does
+        to the values of the first output
+        (:meth:`hubbeam.precision.Float64Backend.conversion_rounding`); None otherwise.
     """
 
     t0: float
@@ -473,6 +474,7 @@ class ModalSeries:
     modal: np.ndarray | None = None
     omega: np.ndarray | None = None
     decay: np.ndarray | None = None
+    conversion_rounding: float | None = None
 
     @cached_property
     def _modal_re(self) -> np.ndarray:

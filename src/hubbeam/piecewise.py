@@ -315,13 +315,8 @@ def _polynomial_panels(series, column: int, t0: float, t1: float, degree: int):
     if not np.all(half > 0.0):
         return None
     noise = PARTS_NOISE * np.finfo(float).eps * float(np.sum(np.abs(series.rigid[:, column])))
-    for mc in (*(d for d in _PARTS_DEGREES if d < m), m):
-        x, mat, dmat = _interpolation(mc)
-        values = _corrected_values(lambda t: series(t)[column], mid, half, x, dmat, t0, t1)
-        coef = np.ascontiguousarray(values @ mat.T)
-        if float(np.max(np.abs(coef[:, -2:]))) <= noise:
-            break  # resolved to the series' own rounding at this degree
-    return edges, mid, half, coef
+    coef = _lowest_resolved(lambda t: series(t)[column], mid, half, t0, t1, m, noise)
+    return edges, mid, half, np.ascontiguousarray(coef)
 
 
 def _corrected_values(f, mid, half, x, dmat, lo: float, hi: float) -> np.ndarray:
@@ -353,7 +348,7 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
 
     The non-oscillating parts ``R``, ``Re G_j``, ``Im G_j`` (polynomials of degree ``d`` in
     ``x``) are first re-expanded on a few panels of ``x`` (the polynomial's own phase,
-    :data:`HALF_SWING_PARTS`) at the lowest degree ``m_c`` that resolves them to their own
+    :data:`HALF_SWING_POLYNOMIAL`) at the lowest degree ``m_c`` that resolves them to their own
     rounding (:func:`_local_parts`), which makes each of them ``O(m_c)`` per point. The
     points are visited in increasing order, so those of one panel of ``x`` are contiguous
     and each panel is one matrix product. All panels of ``t`` have the same half width
@@ -465,21 +460,18 @@ def _modal_values(omega, decay, h, mid, t0, span, x, parts):
 #: benchmarks/bench_speed.py).
 _PARTS_DEGREES = (16, 20, 24)
 PARTS_NOISE = 16.0
-#: Half the phase (radians) of a part's polynomial swept on one of its panels: short panels
-#: keep the degree (the work per point) low; their number, ``d pi / (2 a)``, stays small.
-HALF_SWING_PARTS = 6.0
 
 
 def _local_parts(parts: np.ndarray, degree: int):
     """The parts ``parts`` (rows: Chebyshev series of degree ``degree`` in ``x``) re-expanded
-    on panels of ``x`` sweeping ``2 HALF_SWING_PARTS`` of their phase: ``(edges, mid,
+    on panels of ``x`` sweeping ``2 HALF_SWING_POLYNOMIAL`` of their phase: ``(edges, mid,
     half, local)`` with ``local`` of shape (panels, rows, mc + 1), or None."""
     from .flat import _chebyshev_rows
 
-    worst = panel_degree(HALF_SWING_PARTS)
+    worst = panel_degree(HALF_SWING_POLYNOMIAL)
     if degree <= min(_PARTS_DEGREES[0], worst):
         return np.array([-1.0, 1.0]), np.zeros(1), np.ones(1), parts[None]
-    xe = panel_edges(-1.0, 1.0, 0.0, degree, HALF_SWING_PARTS)
+    xe = panel_edges(-1.0, 1.0, 0.0, degree, HALF_SWING_POLYNOMIAL)
     xm, xh = 0.5 * (xe[:-1] + xe[1:]), 0.5 * (xe[1:] - xe[:-1])
     if not np.all(xh > 0.0):
         return None
@@ -491,14 +483,21 @@ def _local_parts(parts: np.ndarray, degree: int):
         return parts @ rows
 
     noise = PARTS_NOISE * np.finfo(float).eps * np.sum(np.abs(parts), axis=1)
+    coef = _lowest_resolved(global_parts, xm, xh, -1.0, 1.0, worst, noise)  # (rows, P, mc+1)
+    return xe, xm, xh, np.ascontiguousarray(np.moveaxis(coef, 1, 0))
+
+
+def _lowest_resolved(f, mid, half, lo: float, hi: float, worst: int, noise):
+    """Chebyshev coefficients of ``f`` on the panels ``mid +- half`` (shape ``(..., P, m +
+    1)``, leading axes those of ``f``'s values) at the lowest of :data:`_PARTS_DEGREES`
+    whose last two coefficients lie within ``noise`` (per leading row) on every panel, else
+    at ``worst``."""
     for mc in (*(d for d in _PARTS_DEGREES if d < worst), worst):
-        u, matc, dmatc = _interpolation(mc)
-        vals = _corrected_values(global_parts, xm, xh, u, dmatc, -1.0, 1.0)
-        local = np.ascontiguousarray(np.moveaxis(vals @ matc.T, 1, 0))  # (Pc, rows, mc+1)
-        tail = np.max(np.abs(local[:, :, -2:]), axis=(0, 2))
-        if np.all(tail <= noise):
+        x, mat, dmat = _interpolation(mc)
+        coef = _corrected_values(f, mid, half, x, dmat, lo, hi) @ mat.T
+        if np.all(np.max(np.abs(coef[..., -2:]), axis=(-2, -1)) <= noise):
             break
-    return xe, xm, xh, local
+    return coef
 
 
 #: Most cells of the lookup table.

@@ -561,20 +561,22 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
     floor = 1e-13 * max(float(np.max(np.abs(x0))), 1.0)  # rounding: more panels cannot help
     panels = _verify_panels(model, series, t1 - t0)
     for _ in range(3):
-        if early and panels * VERIFY_NODES > EARLY_SPLIT_NODES:
-            # the fine rule alone first: a doomed plan costs 48 nodes a panel, not 84
-            sim = simulate(
-                model,
-                control,
-                x0,
-                (t0, t1),
-                panels=panels,
-                nodes_per_panel=VERIFY_NODES,
-                error_estimate=False,
-            )
-            err = _norm(sim.x_final - x1)
-            if err > 10.0 * tolerance:
-                return err, 0.0, 0.0
+        # a large check that another precision may replace runs the fine rule alone first:
+        # a doomed plan then costs 48 nodes a panel, not 84
+        split = early and panels * VERIFY_NODES > EARLY_SPLIT_NODES
+        sim = simulate(
+            model,
+            control,
+            x0,
+            (t0, t1),
+            panels=panels,
+            nodes_per_panel=VERIFY_NODES,
+            error_estimate=not split,
+        )
+        err = _norm(sim.x_final - x1)
+        if early and err > 10.0 * tolerance:
+            return err, 0.0, 0.0
+        if split:  # the embedded rule: 36 nodes on the same panels
             coarse = simulate(
                 model,
                 control,
@@ -586,13 +588,7 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
             )
             spread = _norm(coarse.x_final - sim.x_final)
         else:
-            sim = simulate(
-                model, control, x0, (t0, t1), panels=panels, nodes_per_panel=VERIFY_NODES
-            )
-            err = _norm(sim.x_final - x1)
             spread = sim.error_estimate
-            if early and err > 10.0 * tolerance:
-                return err, 0.0, 0.0
         if not spread > max(0.1 * tolerance, floor) or sim.panels >= MAX_PANELS // 4:
             break
         panels = 4 * sim.panels
@@ -621,11 +617,22 @@ def _predicted_effect(model: HubBeam, series: ModalSeries, T: float) -> float:
     rates by ``T`` times it and the angle by ``T^2`` times it, through ``b`` as in
     :func:`_noise_effect`. 0 where the series carries no estimate.
     """
-    rounding = getattr(series, "conversion_rounding", None)
-    if rounding is None:
+    if series.conversion_rounding is None:
         return 0.0
-    gain = max(1.0, T) * math.sqrt(1.0 + float(np.sum(np.asarray(model.b) ** 2)))
-    return T * gain * float(rounding)
+    return T * _gain(model, T) * float(series.conversion_rounding)
+
+
+def _gain(model: HubBeam, T: float) -> float:
+    """``max(1, T) sqrt(1 + |b|^2)``: how a disturbance of ``v`` over ``T``, times ``T``,
+    bounds the change of ``x(t1)`` (the rates by ``T``, the angle by ``T^2``, through ``b``)."""
+    return max(1.0, T) * math.sqrt(1.0 + float(np.sum(np.asarray(model.b) ** 2)))
+
+
+def _relative(err: float, sim_err: float, scale: float) -> float:
+    """The verified bound relative to the data: the simulator's own error counts against
+    the plan; ``inf`` where the simulation did not give a finite one."""
+    bound = err + sim_err
+    return bound / scale if np.isfinite(bound) else float("inf")
 
 
 def _tried(attempts: list, predicted_at: int | None) -> str:
@@ -645,11 +652,9 @@ def _noise_effect(model: HubBeam, series: ModalSeries, T: float) -> float:
     ``T^2 |noise|``. A quadrature on other nodes sees other samples of it: twice the RMS
     effect is the margin.
     """
-    gain = max(1.0, T) * math.sqrt(1.0 + float(np.sum(np.asarray(model.b) ** 2)))
     fast = getattr(series, "piecewise", None)
     source = series if fast is None else fast
-    noise = source.rounding_noise(NOISE_SAMPLES)
-    return 2.0 * T * gain * noise
+    return 2.0 * T * _gain(model, T) * source.rounding_noise(NOISE_SAMPLES)
 
 
 def predicted_plan_seconds(n_modes: int, omega_max: float = 0.0, duration: float = 0.0) -> float:
@@ -807,8 +812,7 @@ def steer(
             continue
         err, sim_err, noise = _verify(model, series, pa, pb, ta, tb, rtol * scale, early)
         verifying += time.perf_counter() - tock
-        bound = err + sim_err  # the simulator's own error counts against the plan
-        rel = bound / scale if np.isfinite(bound) else float("inf")
+        rel = _relative(err, sim_err, scale)
         attempts.append((label, rel))
         if best is None or rel < best[0]:
             best = (rel, err, prec, label, series, sim_err, noise)
@@ -822,8 +826,7 @@ def steer(
         tock = time.perf_counter()
         err, sim_err, noise = _verify(model, series, pa, pb, ta, tb, rtol * scale)
         verifying += time.perf_counter() - tock
-        bound = err + sim_err
-        rel = bound / scale if np.isfinite(bound) else float("inf")
+        rel = _relative(err, sim_err, scale)
         attempts[at] = (label, rel)
         skipped = None
         best = (rel, err, prec, label, series, sim_err, noise)

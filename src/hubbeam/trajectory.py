@@ -96,26 +96,24 @@ def _series(be, problem: Problem, rigid: list, modal: dict[int, list] | None) ->
     r = be.chebyshev(rigid)
     estimate = getattr(be, "conversion_rounding", None)
     if not modal:
-        out = ModalSeries(problem.t0, problem.t1, r)
-        if estimate is not None:
-            object.__setattr__(out, "conversion_rounding", estimate(rigid[:1]))
-        return out
+        rounding = None if estimate is None else estimate(rigid[:1])
+        return ModalSeries(problem.t0, problem.t1, r, conversion_rounding=rounding)
     m, k = r.shape
     g = np.zeros((m, problem.n_modes, k), dtype=complex)
     weights = _mode_weights(problem)
     js = list(modal)
     coef = be.chebyshev([p for j in js for p in modal[j]]).reshape(m, len(js), k)
     g[:, js, :] = coef * weights[js][None, :, None]
-    if problem.damped:
-        lam = problem.exponents
-        out = ModalSeries(problem.t0, problem.t1, r, g, lam.imag.copy(), -lam.real)
-    else:
-        out = ModalSeries(problem.t0, problem.t1, r, g, problem.omega)
+    rounding = None
     if estimate is not None:
         first = [rigid[0], *(modal[j][0] for j in js)]
-        value = estimate(first, [1.0, *np.abs(weights[js])])
-        object.__setattr__(out, "conversion_rounding", value)
-    return out
+        rounding = estimate(first, [1.0, *np.abs(weights[js])])
+    if problem.damped:
+        lam = problem.exponents
+        return ModalSeries(
+            problem.t0, problem.t1, r, g, lam.imag.copy(), -lam.real, conversion_rounding=rounding
+        )
+    return ModalSeries(problem.t0, problem.t1, r, g, problem.omega, conversion_rounding=rounding)
 
 
 def _mode_weights(problem: Problem) -> np.ndarray:
