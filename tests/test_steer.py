@@ -796,3 +796,15 @@ def test_a_skipped_float64_plan_is_verified_when_no_other_forms(monkeypatch):
     with pytest.raises(PrecisionError, match="does not meet") as info:
         rest_to_rest(HubBeam(BEAM, 40), 1.0, 1.0)
     assert "predicted" not in str(info.value) and "float64: " in str(info.value)
+
+
+def test_a_plan_too_long_to_verify_is_refused_by_name():
+    """Panels beyond the simulator's MAX_PANELS are refused with a message, not clamped."""
+    import importlib
+
+    steer_module = importlib.import_module("hubbeam.steer")
+    model = HubBeam(BEAM, 4)
+    s = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)._control
+    with pytest.raises(ValueError, match=r"verifying this plan needs .* panels"):
+        steer_module._verify_panels(model, s, 1e12)
+    assert steer_module._verify_panels(model, s, 2.0) >= 2
