@@ -59,6 +59,7 @@ _EXPORTS: dict[str, str] = {
     "Simulation": "simulate",
     "simulate": "simulate",
     "free_response": "simulate",
+    "simulate_piecewise": "simulate",
     "Spillover": "spillover",
     "spillover": "spillover",
     "sensitivity": "sensitivity",

@@ -54,6 +54,11 @@ converging faster) is a pessimistic estimate for the returned fine result.
 Controls with kinks or jumps are integrated to rounding only if their break points are
 panel edges: pass them as ``breakpoints`` (or as output ``times``). An unaligned jump shows
 up in ``error_estimate``.
+
+A control given as Chebyshev series on panels of equal width (a plan's piecewise
+re-expansion) is integrated without sampling by :func:`simulate_piecewise`: the integrals
+above become the panels' coefficients times moments ``int e^{a u} T_k(u) du`` shared by all
+panels (docs/theory.md section 11.2a).
 """
 
 from __future__ import annotations
@@ -74,6 +79,7 @@ __all__ = [
     "Simulation",
     "free_response",
     "simulate",
+    "simulate_piecewise",
     "terminal_error",
 ]
 
@@ -297,6 +303,234 @@ def free_response(model: HubBeam, x0: object, t: object, t0: float = 0.0) -> np.
     z = rot * _to_z(model, x0[2::2], x0[3::2]).reshape(w.shape)
     out[2::2], out[3::2] = _from_z(model, z, shape)
     return out
+
+
+def simulate_piecewise(
+    model: HubBeam, control: object, x0: object, *, error_estimate: bool = True
+) -> Simulation:
+    """Integrate (2.1) exactly under a piecewise Chebyshev control on panels of equal width.
+
+    The control is ``v(t) = sum_k c[p, k] T_k((t - mid[p]) / half[p])`` on the panel
+    ``edges[p] <= t < edges[p + 1]`` (the last panel closed): a
+    :class:`hubbeam.piecewise.PiecewiseChebyshev`, or any object with those four arrays.
+    Every panel's integral is formed from its coefficients, without sampling ``v``: with
+    ``s = mid + half u`` and the kernel ``e^{-lambda (t1 - s)}`` of a mode (``lambda = i
+    omega_j``, damped ``zeta_j omega_j + i omega_j s_j``: see the module docstring),
+
+        int e^{-lambda (t1 - s)} v(s) ds = half e^{-lambda (t1 - mid)} sum_k c_k M_k(lambda half),
+        M_k(a) = int_{-1}^{1} e^{a u} T_k(u) du,
+
+    and ``M`` is the same for every panel, so the whole integral is one matrix product
+    (panels x degree x modes) and one phase per panel and mode (double-double, as in
+    :func:`simulate`). The moments come from a Gauss-Legendre rule with enough nodes for
+    ``T_k`` times ``e^{a u}`` (exact to rounding; ``a`` itself in double-double); the
+    rigid mode takes ``int T_k`` and ``int u T_k``. The float64 panel edges and centres do
+    not bisect exactly: the few ``1e-16 |t|`` by which ``[mid - half, mid + half]`` misses
+    ``[edges[p], edges[p + 1]]`` are added to first order (exactly, by two-sum). The free
+    motion is exact.
+
+    Parameters
+    ----------
+    model : HubBeam
+        The model; only ``omega``, ``b`` (and ``zeta``) are used.
+    control : PiecewiseChebyshev or object
+        With attributes ``edges`` (P + 1, increasing), ``mid`` and ``half`` (P, every
+        ``half`` equal) and ``coef`` (P, m + 1), all finite.
+    x0 : array_like, shape (n_states,)
+        State at ``edges[0]``.
+    error_estimate : bool, optional
+        Compute the moments again with a rule of other nodes (more of them) and give the
+        distance between the two terminal states as
+        :attr:`Simulation.error_estimate`: it covers the moments' truncation and, the
+        two computations rounding differently, about what rounding does (default).
+
+    Returns
+    -------
+    Simulation
+        Output times ``(edges[0], edges[-1])``; ``panels`` is P, ``nodes_per_panel`` the
+        moment rule's nodes.
+
+    Raises
+    ------
+    ValueError
+        For a bad ``x0``, panels of unequal width, non-finite or ill-shaped arrays, or
+        panels so wide against the fastest mode (``omega_max half`` above
+        :data:`MAX_EXACT_SWING`) that the moment rule would need too many nodes (use
+        :func:`simulate`); the message names the attribute.
+    TypeError
+        If ``model`` is not a :class:`HubBeam` or ``control`` lacks the attributes.
+    """
+    _check_model(model)
+    edges, mid, half, coef = _check_pieces(control)
+    x0 = model.check_state(x0, "x0")
+    t0, t1 = float(edges[0]), float(edges[-1])
+    h = float(half[0])
+    wd, decay, _ = _rates(model)
+    lam_abs = float(np.max(model.omega))  # |lambda_j| = omega_j, damped or not
+    if not lam_abs * h <= MAX_EXACT_SWING:
+        raise ValueError(
+            f"control panels of half width {h:.3g} sweep {lam_abs * h:.3g} rad of the fastest "
+            f"mode (more than {MAX_EXACT_SWING:g}): too wide for the exact moments; use "
+            "simulate()"
+        )
+    m = coef.shape[1] - 1
+    q = _moment_nodes(m, lam_abs * h)
+    rules = (q, q + 8) if error_estimate else (q,)
+    moments = [_moments(wd, decay, h, m, n) for n in rules]
+
+    # first-order edge corrections: [mid - h, mid + h] against [edges[p], edges[p + 1]]
+    s_hi, s_lo = _two_sum(edges[1:], -mid)
+    up = ((s_hi - h) + s_lo) * coef.sum(axis=1)  # (edges[p+1] - mid - h) v(edges[p+1])
+    s_hi, s_lo = _two_sum(edges[:-1], -mid)
+    down = ((s_hi + h) + s_lo) * (coef @ (-1.0) ** np.arange(m + 1))
+    d_hi, d_lo = _two_sum(t1, -mid)  # t1 - mid, exactly
+    lag = d_hi + d_lo
+    end_rate = float(np.sum(up - down))
+    end_angle = float(np.sum(up * (lag - h) - down * (lag + h)))
+
+    # per mode and panel: e^{-lambda (t1 - mid)}; e^{+-lambda h} at the panel ends
+    kernel = _panel_kernel(wd, decay, h, d_hi, d_lo)  # (N, P)
+    h_hi, h_lo = _two_prod(wd, h)
+    edge_up, edge_down = _expmi(-h_hi, -h_lo), _expmi(h_hi, h_lo)
+    if decay is not None:
+        edge_up, edge_down = edge_up * np.exp(decay * h), edge_down * np.exp(-decay * h)
+    # sum_p kernel[j, p] c[p, k]: once, for every rule's moments
+    weighted = np.empty((m + 1, wd.size), dtype=complex)
+    weighted.real = coef.T @ kernel.real.T
+    weighted.imag = coef.T @ kernel.imag.T
+    ends = edge_up * (kernel @ up) - edge_down * (kernel @ down)
+    col = coef.sum(axis=0)  # sum_p c[p, k]
+    lag_col = lag @ coef  # sum_p (t1 - mid_p) c[p, k]
+
+    free = free_response(model, x0, t1, t0)
+    z_free = _to_z(model, free[2::2], free[3::2])
+    ib = 1j * np.asarray(model.b, dtype=float)
+    finals = []
+    for rigid, modal in moments:
+        x = free.copy()
+        x[1] += h * float(col @ rigid[:, 0]) + end_rate
+        x[0] += h * float(lag_col @ rigid[:, 0] - h * (col @ rigid[:, 1])) + end_angle
+        z = z_free + ib * (h * np.sum(modal * weighted, axis=0) + ends)
+        x[2::2], x[3::2] = _from_z(model, z)
+        finals.append(x)
+    x_final = finals[0]
+    est = float("nan")
+    if error_estimate:
+        est = float(np.linalg.norm(finals[1] - x_final)) + _summation_rounding(
+            model, coef, h, moments[0], t1 - t0
+        )
+    x = np.stack([x0, x_final], axis=1)
+    t_out = np.array([t0, t1])
+    for arr in (t_out, x, x_final):
+        arr.setflags(write=False)
+    return Simulation(
+        t=t_out, x=x, x_final=x_final, error_estimate=est, panels=mid.size, nodes_per_panel=q
+    )
+
+
+def _summation_rounding(model: HubBeam, coef: np.ndarray, h: float, moments, span: float):
+    """What rounding typically does to the sums over the ``P`` panels, which both moment
+    rules share: a sum of ``P`` terms of random sign rounds by about ``eps sqrt(P)`` times
+    their 2-norm (its partial sums grow like ``sqrt(p)``). Per coefficient ``k`` that is
+    ``eps sqrt(P) |c_k|_2`` (the kernels have modulus at most 1), carried to ``z_j`` by
+    ``h |b_j| sum_k |M_kj|``, to the rate by ``h sum_k |int T_k|`` and to the angle by the
+    span times that. Measured 10 to 200 times the actual rounding (against the same sums in
+    ``numpy.longdouble``, plans of benchmarks/bench_speed.py)."""
+    rigid, modal = moments
+    eps = np.finfo(float).eps
+    size = eps * math.sqrt(coef.shape[0]) * np.sqrt(np.sum(coef * coef, axis=0))  # (m + 1,)
+    rate = h * float(size @ np.abs(rigid[:, 0]))
+    z = h * np.abs(np.asarray(model.b, dtype=float)) * (size @ np.abs(modal))
+    return math.hypot(rate * max(1.0, span), rate, float(np.linalg.norm(z)))
+
+
+def _panel_kernel(wd: np.ndarray, decay, h: float, d_hi: np.ndarray, d_lo: np.ndarray):
+    """``e^{-lambda_j (t1 - mid_p)}`` (shape (N, P)) for panels of equal half width ``h``,
+    ``t1 - mid_p = d_hi + d_lo`` exactly.
+
+    With ``r = P - 1 - p`` counted from the end, ``t1 - mid_p = (2 r + 1) h + e_p`` where the
+    float64 centres' offset ``e_p`` (a few ulps of ``t``) is formed exactly; ``r = q B + s``
+    splits the first factor into ``e^{-lambda 2 B h q}`` and ``e^{-lambda (2 s + 1) h}``
+    (phases in double-double, as in :func:`_interval_integrals`), so that only ``2 sqrt(P)``
+    exponentials per mode are evaluated, and ``e^{-lambda e_p}`` is ``1 - lambda e_p`` to
+    rounding (``|lambda e_p|`` is below ``1e-9``)."""
+    n_pan = d_hi.size
+    bsz = max(1, math.isqrt(n_pan))
+    n_q = -(-n_pan // bsz)
+    k_in = 2.0 * np.arange(bsz) + 1.0
+    k_out = 2.0 * bsz * np.arange(n_q, dtype=float)
+    inner = _expmi(*_outer_phase(wd, np.full(bsz, h), k_in))  # (N, B)
+    outer = _expmi(*_outer_phase(wd, np.full(n_q, h), k_out))  # (N, nq)
+    if decay is not None:
+        with np.errstate(under="ignore"):
+            inner = inner * np.exp(-np.outer(decay, h * k_in))
+            outer = outer * np.exp(-np.outer(decay, h * k_out))
+    kern = (outer[:, :, None] * inner[:, None, :]).reshape(wd.size, -1)[:, n_pan - 1 :: -1]
+    r = np.arange(n_pan - 1, -1, -1, dtype=float)
+    p_hi, p_lo = _two_prod(2.0 * r + 1.0, h)  # (2 r + 1) h exactly
+    off = (d_hi - p_hi) + (d_lo - p_lo)  # e_p
+    lam = 1j * wd if decay is None else decay + 1j * wd
+    return kern * (1.0 - np.outer(lam, off))
+
+
+#: Largest phase (radians) ``omega_max half`` a control panel may sweep in
+#: :func:`simulate_piecewise` (its moment rule then has a few hundred nodes).
+MAX_EXACT_SWING = 256.0
+
+
+def _moment_nodes(m: int, swing: float) -> int:
+    """Gauss-Legendre nodes integrating ``T_k(u) e^{a u}`` (``k <= m``, ``|a| <= swing``) on
+    ``[-1, 1]`` to rounding: exact for degree ``2 n - 1``, which covers ``m`` plus the
+    degree beyond which the Taylor terms of ``e^{a u}`` fall below ``1e-18`` of ``e^{|a|}``
+    (``1.2 |a| + 10 |a|^(1/3) + 12``), plus 8, rounded up to a multiple of 8 (the rules
+    are cached)."""
+    degree = m + 1.2 * swing + 10.0 * swing ** (1.0 / 3.0) + 20.0
+    return 8 * math.ceil((degree + 1.0) / 16.0)
+
+
+def _moments(wd: np.ndarray, decay, h: float, m: int, n: int):
+    """``(rigid, modal)``: ``rigid[k] = (int T_k, int u T_k)`` (shape (m + 1, 2)) and
+    ``modal[k, j] = int e^{lambda_j h u} T_k(u) du`` on ``[-1, 1]`` (shape (m + 1, N)),
+    by the ``n``-node Gauss-Legendre rule, ``lambda_j h`` in double-double."""
+    g, w = _gauss(n)
+    vander = np.polynomial.chebyshev.chebvander(g, m)  # (n, m + 1)
+    rigid = vander.T @ np.stack([w, w * g], axis=1)
+    a_hi, a_lo = _two_prod(wd, h)
+    p_hi, p_lo = _two_prod(a_hi[None, :], g[:, None])
+    rot = _expmi(-p_hi, -(p_lo + a_lo[None, :] * g[:, None]))  # e^{+i omega h u}, (n, N)
+    if decay is not None:
+        rot = rot * np.exp(np.outer(g, decay * h))
+    modal = vander.T @ (w[:, None] * rot)
+    return rigid, modal
+
+
+def _check_pieces(control: object):
+    """``(edges, mid, half, coef)`` of a piecewise Chebyshev control, checked."""
+    try:
+        raw = [control.edges, control.mid, control.half, control.coef]  # type: ignore[attr-defined]
+    except AttributeError:
+        raise TypeError(
+            "control must be a piecewise Chebyshev control with edges, mid, half and coef, "
+            f"got {type(control).__name__}"
+        ) from None
+    names = ("edges", "mid", "half", "coef")
+    arrs = []
+    for name, a in zip(names, raw, strict=True):
+        arr = np.asarray(a, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"control.{name} must be finite")
+        arrs.append(arr)
+    edges, mid, half, coef = arrs
+    p = mid.size
+    if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0):
+        raise ValueError("control.edges must be an increasing vector of at least 2 times")
+    if mid.shape != (edges.size - 1,) or half.shape != mid.shape:
+        raise ValueError("control.mid and control.half must have one entry per panel")
+    if coef.ndim != 2 or coef.shape[0] != p or coef.shape[1] < 1:
+        raise ValueError("control.coef must have shape (panels, degree + 1)")
+    if not (half[0] > 0 and np.all(half == half[0])):
+        raise ValueError("control.half must be one positive width for every panel")
+    return edges, mid, half, coef
 
 
 def _rates(model: HubBeam):
