@@ -594,14 +594,39 @@ def _vibrating(model):
 
 
 @pytest.mark.parametrize("part", ["rigid", "modal"])
-def test_the_verifier_refuses_a_vibrating_start_plan_one_percent_wrong(part):
-    """The two simulations on disjoint nodes see a 1% error of either part of the control."""
-    model = HubBeam(BEAM, 8)
+@pytest.mark.parametrize(("n", "method"), [(3, "quadrature"), (12, "exact")])
+def test_the_verifier_refuses_a_vibrating_start_plan_one_percent_wrong(part, n, method):
+    """Both verifiers see a 1% error of either part of the control: the two rules on
+    disjoint nodes (a control evaluated directly) and the exact integration of the
+    piecewise re-expansion (which is then the control)."""
+    model = HubBeam(BEAM, n)
     x0, x1 = _vibrating(model), model.state(1.0)
     with pytest.raises(PrecisionError, match="does not meet"):
         steer(model, x0, x1, 0.0, 2.0, trajectory=_OnePercentOff(part), precision="float64")
     good = steer(model, x0, x1, 0.0, 2.0, precision="float64")
     assert good.verification.passed
+    assert good.verification.method == method
+
+
+def test_the_exact_verifier_bounds_the_error_of_a_wrong_control():
+    """The exact verifier's bound for a 1% wrong re-expansion covers its error in a
+    converged quadrature (the same control sampled at 64 nodes on 4x the panels)."""
+    from hubbeam import simulate
+    from hubbeam.steer import _first, _verify, _verify_panels
+
+    model = HubBeam(BEAM, 12)
+    x0, x1 = _vibrating(model), model.state(1.0)
+    s = steer(model, x0, x1, 0.0, 2.0)._control
+    wrong = type(s)(s.t0, s.t1, s.rigid, 1.01 * s.modal, s.omega)
+    assert wrong.piecewise is not None
+    err, sim_err, _, method = _verify(model, wrong, x0, x1, 0.0, 2.0, 1e-9)
+    assert method == "exact"
+    panels = 4 * _verify_panels(model, wrong, 2.0)
+    ref = simulate(model, _first(wrong), x0, (0.0, 2.0), panels=panels, nodes_per_panel=64)
+    actual = np.linalg.norm(ref.x_final - x1)
+    assert actual > 1e-5  # the perturbation matters
+    assert abs(err - actual) <= sim_err + ref.error_estimate
+    assert err + sim_err >= actual - ref.error_estimate
 
 
 def test_the_verifier_bounds_the_error_of_a_wrong_control():
@@ -613,7 +638,8 @@ def test_the_verifier_bounds_the_error_of_a_wrong_control():
     good = steer(model, x0, x1, 0.0, 2.0)
     s = good._control
     wrong = type(s)(s.t0, s.t1, s.rigid, 1.01 * s.modal, s.omega)
-    err, sim_err, _ = _verify(model, wrong, x0, x1, 0.0, 2.0, 1e-9)
+    err, sim_err, _, method = _verify(model, wrong, x0, x1, 0.0, 2.0, 1e-9)
+    assert method == "quadrature"
     actual = np.linalg.norm(dop853(model, lambda t: wrong(t)[0], x0, 0.0, 2.0) - x1)
     assert actual > 1e-5  # the perturbation matters
     assert err + sim_err >= 0.999 * actual
@@ -678,6 +704,8 @@ def test_an_early_check_refuses_with_the_fine_rule_alone(monkeypatch):
 
     steer_module = importlib.import_module("hubbeam.steer")
     sim_module = importlib.import_module("hubbeam.simulate")
+    # the control evaluated directly (a re-expansion would be integrated exactly, 11.2a)
+    monkeypatch.setattr(importlib.import_module("hubbeam.piecewise"), "_DIRECT_SWEEP_WORK", np.inf)
     model = HubBeam(BEAM, 8)
     x0, x1 = _vibrating(model), model.state(1.0)
     good = steer(model, x0, x1, 0.0, 2.0)._control
@@ -692,7 +720,7 @@ def test_an_early_check_refuses_with_the_fine_rule_alone(monkeypatch):
         return original(*args, **kw)
 
     monkeypatch.setattr(sim_module, "simulate", spy)
-    err, sim_err, noise = steer_module._verify(model, wrong, x0, x1, 0.0, 2.0, 1e-9, early=True)
+    err, sim_err, noise, _ = steer_module._verify(model, wrong, x0, x1, 0.0, 2.0, 1e-9, early=True)
     assert err > 1e-8 and sim_err == noise == 0.0
     assert [c[:2] for c in calls] == [(48, False)]
     calls.clear()
@@ -766,7 +794,7 @@ def test_the_verifier_bound_covers_a_high_degree_plan(n, spread, T):
     family = FreeMotionBlend(SmoothTransition(spread))
     m = steer(model, x0, x1, 0.0, T, trajectory=family)
     s = m._control
-    err, sim_err, noise = steer_module._verify(model, s, x0, x1, 0.0, T, 1e-9)
+    err, sim_err, noise, _ = steer_module._verify(model, s, x0, x1, 0.0, T, 1e-9)
     converged = [
         np.linalg.norm(
             simulate(model, m.control, x0, (0.0, T), panels=p, nodes_per_panel=64).x_final - x1

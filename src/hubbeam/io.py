@@ -628,7 +628,11 @@ def verification_document(maneuver: Any) -> dict[str, Any]:
             out[key] = float(getattr(ver, key))
     if hasattr(ver, "attempts"):
         out["attempts"] = [[str(p), _json_float(e)] for p, e in ver.attempts]
-    out["method"] = "independent simulation of (2.1) under the planned control (hubbeam.simulate)"
+    how = {
+        "exact": "exact integration of its piecewise Chebyshev series, simulate_piecewise",
+        "quadrature": "Gauss-Legendre quadrature, simulate",
+    }.get(str(getattr(ver, "method", "quadrature")), "simulate")
+    out["method"] = f"independent simulation of (2.1) under the planned control (hubbeam: {how})"
     return out
 
 

@@ -82,6 +82,11 @@ class Verification:
         produce a plan). A float64 plan that was not simulated because its own rounding was
         predicted to miss ``rtol`` (when a multiprecision plan follows) shows that
         prediction.
+    method : str
+        How the returned control was simulated: ``"exact"`` (a piecewise re-expansion on
+        equal panels, integrated from its coefficients by
+        :func:`hubbeam.simulate.simulate_piecewise`) or ``"quadrature"`` (sampled by
+        :func:`hubbeam.simulate.simulate` with two Gauss-Legendre rules).
     """
 
     terminal_error: float
@@ -91,6 +96,7 @@ class Verification:
     precision: str
     rtol: float
     attempts: tuple[tuple[str, float], ...] = ()
+    method: str = "quadrature"
 
     @property
     def passed(self) -> bool:
@@ -559,6 +565,9 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
 
     control = _first(series)
     floor = 1e-13 * max(float(np.max(np.abs(x0))), 1.0)  # rounding: more panels cannot help
+    exact = _verify_exact(model, series, control, x0, x1, t1 - t0, tolerance, floor, early)
+    if exact is not None:
+        return exact
     panels = _verify_panels(model, series, t1 - t0)
     for _ in range(3):
         # a large check that another precision may replace runs the fine rule alone first:
@@ -575,7 +584,7 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
         )
         err = _norm(sim.x_final - x1)
         if early and err > 10.0 * tolerance:
-            return err, 0.0, 0.0
+            return err, 0.0, 0.0, "quadrature"
         if split:  # the embedded rule: 36 nodes on the same panels
             coarse = simulate(
                 model,
@@ -595,7 +604,33 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
     noise = 0.0
     if err + spread <= tolerance:
         noise = _noise_effect(model, series, t1 - t0)
-    return err, spread + noise, noise
+    return err, spread + noise, noise, "quadrature"
+
+
+def _verify_exact(model, series, control, x0, x1, span, tolerance: float, floor: float, early):
+    """:func:`_verify` for a piecewise re-expansion on equal panels: integrated exactly
+    from its coefficients (:func:`hubbeam.simulate.simulate_piecewise`), no sampling. None
+    where that does not apply (another control, panels too wide for the fastest mode) or
+    its own error estimate exceeds ``max(0.1 tolerance, floor)``: the quadrature then
+    decides."""
+    from .simulate import MAX_EXACT_SWING, simulate_piecewise
+
+    half = getattr(control, "half", None)
+    if half is None or not np.all(half == half[0]):
+        return None
+    if float(np.max(model.omega)) * float(half[0]) > MAX_EXACT_SWING:
+        return None
+    sim = simulate_piecewise(model, control, x0)
+    err = _norm(sim.x_final - x1)
+    if early and err > 10.0 * tolerance:
+        return err, 0.0, 0.0, "exact"
+    spread = sim.error_estimate
+    if not spread <= max(0.1 * tolerance, floor):
+        return None
+    noise = 0.0
+    if err + spread <= tolerance:
+        noise = _noise_effect(model, series, span)
+    return err, spread + noise, noise, "exact"
 
 
 #: A float64 plan whose predicted error (:func:`_predicted_effect`) exceeds this many times
@@ -810,12 +845,12 @@ def steer(
             attempts.append((label, predicted / scale))  # not simulated: its prediction
             skipped = (prec, label, series, len(attempts) - 1)
             continue
-        err, sim_err, noise = _verify(model, series, pa, pb, ta, tb, rtol * scale, early)
+        err, sim_err, noise, method = _verify(model, series, pa, pb, ta, tb, rtol * scale, early)
         verifying += time.perf_counter() - tock
         rel = _relative(err, sim_err, scale)
         attempts.append((label, rel))
         if best is None or rel < best[0]:
-            best = (rel, err, prec, label, series, sim_err, noise)
+            best = (rel, err, prec, label, series, sim_err, noise, method)
         if rel <= rtol:
             break
         previous = [e for p, e in attempts[:-1] if p != "float64" and np.isfinite(e)]
@@ -824,12 +859,12 @@ def steer(
     if best is None and skipped is not None:  # no multiprecision plan formed: verify it
         prec, label, series, at = skipped
         tock = time.perf_counter()
-        err, sim_err, noise = _verify(model, series, pa, pb, ta, tb, rtol * scale)
+        err, sim_err, noise, method = _verify(model, series, pa, pb, ta, tb, rtol * scale)
         verifying += time.perf_counter() - tock
         rel = _relative(err, sim_err, scale)
         attempts[at] = (label, rel)
         skipped = None
-        best = (rel, err, prec, label, series, sim_err, noise)
+        best = (rel, err, prec, label, series, sim_err, noise, method)
     predicted_at = None if skipped is None else skipped[3]
     if best is None:
         tried = ", ".join(p for p, _ in attempts)
@@ -846,7 +881,7 @@ def steer(
                 f"(tried {tried}); use fewer modes"
             )
         raise PrecisionError(msg, None, rtol)
-    rel, err, prec, label, series, sim_err, noise = best
+    rel, err, prec, label, series, sim_err, noise, method = best
     if not rel <= rtol:
         hint = ""
         if noise > 0.25 * rtol * scale:
@@ -876,6 +911,7 @@ def steer(
         precision=label,
         rtol=rtol,
         attempts=tuple(attempts),
+        method=method,
     )
     elapsed = time.perf_counter() - start
     return Maneuver(
