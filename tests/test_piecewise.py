@@ -201,3 +201,55 @@ def test_the_bessel_degree_is_where_the_coefficients_of_the_phase_end():
         assert np.all(np.abs(jv(np.arange(k, k + 40), a)) < 1e-17), a
         tight += bool(np.abs(jv(k - 2, a)) >= 1e-17)
     assert tight >= 4
+
+
+@pytest.mark.parametrize("damping", [0.0, 0.02])
+def test_the_low_degree_parts_and_the_point_by_point_build_agree(monkeypatch, damping):
+    """The parts taken at a low degree on each panel of t (the usual build) and evaluated at
+    every point (where no low degree resolves them, forced here) give the same re-expansion,
+    and both match the series to rounding (mpmath, term by term)."""
+    beam = Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5, hub_inertia=0.3, damping=damping)
+    model = HubBeam(beam, 14)
+    series = steer(model, _vibrating(model), model.state(1.0), 0.0, 1.5)._control
+    calls = []
+    real = pw._modal_values
+
+    def spy(*args):
+        calls.append(args[3].size)
+        return real(*args)
+
+    monkeypatch.setattr(pw, "_modal_values", spy)
+    smooth = pw.reexpand(series)
+    assert smooth is not None and not calls  # every chunk resolved at a low degree
+    monkeypatch.setattr(pw, "_PANEL_PARTS_DEGREES", (2,))  # too low for any panel
+    pointwise = pw.reexpand(series)
+    assert sum(calls) == pointwise.mid.size  # every panel point by point
+    rng = np.random.default_rng(3)
+    t = np.concatenate([pointwise.edges, rng.uniform(0.0, 1.5, 30)])
+    ref = np.array([_mp_value(series, float(s)) for s in t]) if damping == 0.0 else series(t)[0]
+    for p in (smooth, pointwise):
+        assert np.max(np.abs(p(t) - ref)) <= 1e-14 * _size(series)
+    assert np.max(np.abs(smooth.coef - pointwise.coef)) <= 1e-14 * _size(series)
+
+
+def test_the_panel_phases_are_those_of_the_centres():
+    """The block-factored ``e^{(i w - decay)(mid_p - t0)}`` of the build against mpmath at
+    the float64 centres themselves, far from t = 0 and deep into a span."""
+    rng = np.random.default_rng(5)
+    omega = np.sort(rng.uniform(1.0, 3e4, 5))
+    for t0, span, panels, decay in (
+        (0.0, 2.0, 7491, None),
+        (3.7, 1.0, 1000, rng.uniform(0, 5, 5)),
+    ):
+        h = span / (2 * panels)
+        mid = t0 + (2.0 * np.arange(panels) + 1.0) * h
+        part = mid[150:290]
+        got = pw._panel_phases(omega, decay, h, part, t0)
+        with mpmath.workdps(40):
+            for i in (0, 37, 139):
+                for j in range(omega.size):
+                    lam = 1j * mpmath.mpf(omega[j])
+                    if decay is not None:
+                        lam -= mpmath.mpf(decay[j])
+                    ref = complex(mpmath.exp(lam * (mpmath.mpf(part[i]) - mpmath.mpf(t0))))
+                    assert abs(got[i, j] - ref) <= 1e-15 * abs(ref)

@@ -29,7 +29,9 @@ forms them: the points ``mid + h x_l`` are represented exactly (two-product, two
 the value moved to them with the interpolant's derivative, or, with oscillating parts, the
 phase is factored exactly as ``e^{i w (mid - t0)} e^{i w h x_l}`` (the first reduced mod
 ``2 pi`` like the direct evaluation, the second in double-double) and the polynomial parts
-come from their own re-expansion on a few panels of ``x``.
+come from their own re-expansion on a few panels of ``x``, taken on each panel of ``t`` as
+a Chebyshev series of low degree (7-15, the lowest at their own rounding), to which the
+oscillating factor is applied in one matrix product per chunk of panels.
 
 The evaluator is *the* control of a plan that uses it: :class:`hubbeam.Maneuver` returns it
 and the independent simulator verifies it (so a wrong evaluator is refused like a wrong
@@ -255,7 +257,13 @@ def reexpand(series, column: int = 0) -> PiecewiseChebyshev | None:
         return None
     degree = series.rigid.shape[0] - 1
     modal = series.modal is not None and series.modal.shape[1] > 0
-    if not _pays(degree, series.modal.shape[1] if modal else 0):
+    sweep = 0.0
+    if modal:
+        sweep = float(np.max(np.abs(series.omega)))
+        if series.decay is not None:
+            sweep += float(np.max(series.decay))
+        sweep *= t1 - t0
+    if not _pays(degree, series.modal.shape[1] if modal else 0, sweep):
         return None
     try:
         if modal:
@@ -283,23 +291,28 @@ def reexpand(series, column: int = 0) -> PiecewiseChebyshev | None:
 
 
 #: Work per point (in multiply-adds, roughly) above which the re-expansion pays: measured
-#: on the plans of benchmarks/bench_speed.py, where the verifying simulation evaluates the
-#: control at about 1.5 times (oscillating parts) to several times (a polynomial) as many
-#: points as the re-expansion samples it, at about 4 ``m`` operations a point against
+#: on the plans of benchmarks/bench_speed.py, at about 4 ``m`` operations a point against
 #: ``3 d`` (a polynomial of degree ``d``) or ``(2 N + 1)(d + 1) / 2 + 40 N + 2 d`` (with
-#: ``N`` oscillating parts) for the direct evaluation. With oscillating parts the break-even
-#: lies between N = 8 (direct faster on the unit beam and the lab arm, T = 1 and 2) and
-#: N = 12 (the re-expansion faster in three cases of four).
+#: ``N`` oscillating parts) for the direct evaluation. A polynomial is sampled by the
+#: verifying quadrature at several times as many points as the re-expansion needs.
 _DIRECT_WORK_POLYNOMIAL = 190
 _DIRECT_WORK_MODAL = 1500
+#: With oscillating parts the re-expansion also pays where the direct work per point times
+#: the phase the fastest part sweeps over the plan (``rate T``, radians) exceeds this: the
+#: re-expansion is then verified exactly from its coefficients
+#: (:func:`hubbeam.simulate.simulate_piecewise`), where the direct evaluation would be
+#: sampled at about 3 points per radian. Measured break-even, plan including verification:
+#: 0.75e5 to 1.5e5 (unit beam N = 5, lab arm N = 3, T = 1 and 2).
+_DIRECT_SWEEP_WORK = 2e5
 
 
-def _pays(degree: int, n_modes: int) -> bool:
-    """Whether the direct evaluation costs enough per point for the re-expansion to pay."""
+def _pays(degree: int, n_modes: int, sweep: float = 0.0) -> bool:
+    """Whether the direct evaluation costs enough per point (or, with oscillating parts
+    sweeping ``sweep`` radians, in all) for the re-expansion to pay."""
     if n_modes == 0:
         return 3 * degree > _DIRECT_WORK_POLYNOMIAL
     work = (2 * n_modes + 1) * (degree + 1) / 2 + 40 * n_modes + 2 * degree
-    return work > _DIRECT_WORK_MODAL
+    return work > _DIRECT_WORK_MODAL or work * sweep > _DIRECT_SWEEP_WORK
 
 
 def _polynomial_panels(series, column: int, t0: float, t1: float, degree: int):
@@ -338,8 +351,10 @@ def _corrected_values(f, mid, half, x, dmat, lo: float, hi: float) -> np.ndarray
     return values + miss * (values @ dmat.T)
 
 
-#: Points per chunk of the modal build.
-_BUILD_CHUNK = 16384
+#: Values per chunk of the modal build (panels times ``2 N (L + 1)``), and points per chunk
+#: where every part is evaluated at every point.
+_BUILD_CHUNK = 262144
+_POINT_CHUNK = 16384
 
 
 def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
@@ -354,10 +369,10 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
     and each panel is one matrix product. All panels of ``t`` have the same half width
     ``h``, so that at the Chebyshev point ``mid_p + h x_l`` the oscillating factor is the
     product of ``e^{i w_j (mid_p - t0)}`` (per panel, phase reduced exactly as in the direct
-    evaluation) and
-    ``e^{i w_j h x_l}`` (one matrix, its phase in double-double). The degree is first the
-    Bessel bound :func:`bessel_degree`, then :func:`panel_degree` if the last two
-    coefficients are above :data:`MODAL_TAIL` of the largest.
+    evaluation) and ``e^{i w_j h x_l}`` (one matrix, its phase in double-double); on each
+    panel of ``t`` the parts are series of low degree (:func:`_smooth_values`). The degree
+    is first the Bessel bound :func:`bessel_degree`, then :func:`panel_degree` if the last
+    two coefficients are above :data:`MODAL_TAIL` of the largest.
     """
     span = t1 - t0
     omega = np.asarray(series.omega, dtype=float)
@@ -391,9 +406,10 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
     # the degree e^{i a x} needs (the Bessel bound), then the margin of panel_degree if the
     # last two coefficients are not yet at rounding (MODAL_TAIL of the largest)
     low = bessel_degree(rate * h + poly)
+    noise = PARTS_NOISE * np.finfo(float).eps * np.sum(np.abs(parts), axis=1)
     for m in (low, worst) if low < worst else (worst,):
         x, mat, _ = _interpolation(m)
-        values = _modal_values(omega, decay, h, mid, t0, span, x, (xe, xm, xh, local))
+        values = _smooth_values(omega, decay, h, mid, t0, span, x, (xe, xm, xh, local), noise)
         coef = np.ascontiguousarray(values[:, ::-1] @ mat.T)
         if np.max(np.abs(coef[:, -2:])) <= MODAL_TAIL * np.max(np.abs(coef)):
             break
@@ -401,53 +417,172 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
     return edges, mid, half, coef
 
 
-def _modal_values(omega, decay, h, mid, t0, span, x, parts):
-    """The control at the Chebyshev points ``mid_p + h x_l`` of every panel, shape
-    (panels, m + 1), the points of a panel in increasing order (``x`` reversed)."""
-    from .flat import _chebyshev_rows, _reduced_phase
+#: Degrees tried for the non-oscillating parts on each panel of ``t`` (:func:`_panel_parts`);
+#: beyond, the parts are evaluated at every point (:func:`_modal_values`).
+_PANEL_PARTS_DEGREES = (7, 11, 15)
 
-    xe, xm, xh, local = parts
-    n_modes, m = omega.size, x.size - 1
-    n_pan = mid.size
-    # e^{i w_j h x_l} in double-double, and its decay, at the points in increasing order
-    xa = x[::-1].copy()
+
+def _inner_phases(omega, decay, h, xa):
+    """``e^{i w_j h x_l}`` (and its decay) at the local points ``xa``, shape (N, len(xa)),
+    the phase in double-double."""
     c_hi, c_lo = _two_prod(omega, h)
     p_hi, p_lo = _two_prod(c_hi[:, None], xa[None, :])
     lo = p_lo + c_lo[:, None] * xa[None, :]
     cs, sn = np.cos(p_hi), np.sin(p_hi)
-    inner = (cs - sn * lo) + 1j * (sn + cs * lo)  # (N, m + 1)
+    inner = (cs - sn * lo) + 1j * (sn + cs * lo)
     if decay is not None:
         with np.errstate(under="ignore"):
             inner = inner * np.exp(-decay[:, None] * (h * xa)[None, :])
+    return inner
 
-    values = np.empty((n_pan, m + 1))  # at the points in increasing order, xa
-    per = max(1, _BUILD_CHUNK // (m + 1))
-    for a in range(0, n_pan, per):
+
+def _outer_phases(omega, decay, pm, t0):
+    """``e^{i w_j (mid_p - t0)}`` (and its decay), shape (N, len(pm)), the phase reduced as
+    in the direct evaluation."""
+    from .flat import _reduced_phase
+
+    phase = _reduced_phase(omega, pm, t0)
+    outer = np.cos(phase) + 1j * np.sin(phase)
+    if decay is not None:
+        with np.errstate(under="ignore"):
+            outer = outer * np.exp(-np.outer(decay, pm - t0))
+    return outer
+
+
+def _panel_phases(omega, decay, h, pm, t0):
+    """``e^{i w_j (mid_p - t0)}`` (and its decay), shape (c, N), for centres ``pm`` that are
+    ``t0 + (2 p + 1) h`` in float64, ``p`` consecutive.
+
+    ``mid_p - t0 = (2 p + 1) h + e_p`` with ``e_p`` (a few ulps of ``t``) formed exactly;
+    ``p = p_0 + q B + r`` splits the first term's factor into ``e^{i w (2 p_0 + 2 q B) h}``
+    and ``e^{i w (2 r + 1) h}``, each phase formed in double-double and reduced mod
+    ``2 pi`` like :func:`hubbeam.flat._reduced_phase`, so that only ``2 sqrt(c)``
+    exponentials per mode are evaluated; ``e^{i w e_p}`` is ``1 + i w e_p`` to rounding."""
+    c = pm.size
+    d_hi = pm - t0
+    bb = d_hi - pm
+    d_lo = (pm - (d_hi - bb)) + (-t0 - bb)  # mid_p - t0 = d_hi + d_lo exactly
+    p0 = float(np.round((d_hi[0] / h - 1.0) / 2.0))
+    k = 2.0 * (p0 + np.arange(c)) + 1.0
+    k_hi, k_lo = _two_prod(k, h)
+    off = (d_hi - k_hi) + (d_lo - k_lo)  # e_p
+    bsz = max(1, math.isqrt(c))
+    n_q = -(-c // bsz)
+    blocks = _phase_factors(omega, decay, h, 2.0 * p0 + 2.0 * bsz * np.arange(n_q))  # (N, q)
+    within = _phase_factors(omega, decay, h, 2.0 * np.arange(bsz) + 1.0)  # (N, B)
+    rot = (blocks[:, :, None] * within[:, None, :]).reshape(omega.size, -1)[:, :c].T
+    lam = 1j * omega if decay is None else 1j * omega - decay
+    return rot * (1.0 + np.outer(off, lam))
+
+
+def _phase_factors(omega, decay, h, k):
+    """``e^{(i w_j - decay_j) h k}`` for float integers ``k``, shape (N, k.size), the phase
+    ``w h k`` in double-double reduced mod ``2 pi`` (Cody-Waite) before ``cos`` and ``sin``."""
+    from .flat import _TWO_PI
+
+    c_hi, c_lo = _two_prod(omega, h)
+    p, e = _two_prod(c_hi[:, None], k[None, :])
+    e += c_lo[:, None] * k[None, :]
+    n = np.round(p * (1.0 / (2.0 * math.pi)))
+    c1, c2, c3 = _TWO_PI
+    phase = ((p - n * c1) - n * c2) + (e - n * c3)
+    out = np.cos(phase) + 1j * np.sin(phase)
+    if decay is not None:
+        with np.errstate(under="ignore"):
+            out = out * np.exp(-np.outer(decay, h * k))
+    return out
+
+
+def _parts_at(pm, h, xa, t0, span, parts) -> np.ndarray:
+    """The non-oscillating parts at ``pm_p + h xa_l`` (``xa`` increasing), shape
+    (2 N + 1, len(pm), len(xa)), from their re-expansions on panels of ``x``: the points in
+    increasing order, each panel of ``x`` one matrix product."""
+    from .flat import _chebyshev_rows
+
+    xe, xm, xh, local = parts
+    tl = (pm[:, None] - t0) + h * xa[None, :]  # increasing: runs of equal gi
+    xf = np.clip(tl * (2.0 / span) - 1.0, -1.0, 1.0).ravel()
+    gi = np.clip(np.searchsorted(xe, xf, side="right") - 1, 0, xm.size - 1)
+    bounds = np.searchsorted(gi, np.arange(xm.size + 1))
+    ug = (xf - xm[gi]) / xh[gi]
+    rows = np.empty((local.shape[2], xf.size))
+    if rows.shape[0] > 1:
+        rows[1] = ug
+    _chebyshev_rows(rows, ug)
+    at = np.empty((local.shape[1], xf.size))
+    for g in np.flatnonzero(bounds[1:] > bounds[:-1]).tolist():
+        j0, j1 = bounds[g], bounds[g + 1]
+        np.matmul(local[g], rows[:, j0:j1], out=at[:, j0:j1])
+    return at.reshape(local.shape[1], pm.size, xa.size)
+
+
+def _smooth_values(omega, decay, h, mid, t0, span, x, parts, noise):
+    """The control at the Chebyshev points ``mid_p + h x_l`` of every panel (shape
+    (panels, m + 1), the points in increasing order), the non-oscillating parts taken as
+    Chebyshev series of low degree on each panel of ``t``.
+
+    A panel of ``t`` is a small piece of a panel of ``x``: the parts are far smoother there
+    than the oscillating factor. Per chunk of panels they are sampled at ``L + 1`` points a
+    panel (``L`` the lowest of :data:`_PANEL_PARTS_DEGREES` whose last two coefficients lie
+    within ``noise``, the parts' own rounding, on every panel of the chunk) instead of the
+    ``m + 1`` of :func:`_modal_values`; with ``g_jpk`` the coefficients of ``G_j`` on panel
+    ``p``,
+
+        v = R + Re sum_(j, k) [e^{i w_j (mid_p - t0)} g_jpk] [e^{i w_j h x_l} T_k(x_l)],
+
+    one real matrix product per chunk (``2 N (L + 1)`` terms a point). A chunk that no
+    such ``L`` resolves is evaluated point by point (:func:`_modal_values`).
+    """
+    n_modes = omega.size
+    xa = x[::-1].copy()
+    inner = _inner_phases(omega, decay, h, xa)  # (N, m + 1)
+    rules = {}
+    for deg in _PANEL_PARTS_DEGREES:
+        y, mat, _ = _interpolation(deg)
+        basis = np.polynomial.chebyshev.chebvander(xa, deg).T  # (L + 1, m + 1)
+        w = inner[:, None, :] * basis[None, :, :]  # (N, L + 1, m + 1)
+        # rows in the order of the interleaved (Re, Im) of g: Re(a b) = a_re b_re - a_im b_im
+        w = np.stack([w.real, -w.imag], axis=2).reshape(-1, xa.size)
+        rules[deg] = (y[::-1].copy(), mat[:, ::-1].T.copy(), basis, w)
+    values = np.empty((mid.size, xa.size))
+    per = max(1, _BUILD_CHUNK // (16 * n_modes + 8))
+    for a in range(0, mid.size, per):
         pm = mid[a : a + per]
-        phase = _reduced_phase(omega, pm, t0)  # (N, c)
-        outer = np.cos(phase) + 1j * np.sin(phase)
-        if decay is not None:
-            with np.errstate(under="ignore"):
-                outer = outer * np.exp(-np.outer(decay, pm - t0))
-        tl = (pm[:, None] - t0) + h * xa[None, :]  # increasing: runs of equal gi
-        xf = np.clip(tl * (2.0 / span) - 1.0, -1.0, 1.0).ravel()
-        gi = np.clip(np.searchsorted(xe, xf, side="right") - 1, 0, xm.size - 1)
-        bounds = np.searchsorted(gi, np.arange(xm.size + 1))
-        ug = (xf - xm[gi]) / xh[gi]
-        rows = np.empty((local.shape[2], xf.size))
-        if rows.shape[0] > 1:
-            rows[1] = ug
-        _chebyshev_rows(rows, ug)
-        at = np.empty((2 * n_modes + 1, xf.size))
-        for g in np.flatnonzero(bounds[1:] > bounds[:-1]).tolist():
-            j0, j1 = bounds[g], bounds[g + 1]
-            np.matmul(local[g], rows[:, j0:j1], out=at[:, j0:j1])
         c = pm.size
-        at = at.reshape(2 * n_modes + 1, c, m + 1)
-        e = outer[:, :, None] * inner[:, None, :]  # (N, c, m + 1)
+        for deg in _PANEL_PARTS_DEGREES:
+            ya, dct, _, _ = rules[deg]
+            at = _parts_at(pm, h, ya, t0, span, parts)  # (2 N + 1, c, L + 1)
+            coef = (at.reshape(-1, deg + 1) @ dct).reshape(at.shape)
+            if np.all(np.max(np.abs(coef[:, :, -2:]), axis=(1, 2)) <= noise):
+                break
+        else:
+            values[a : a + c] = _modal_values(omega, decay, h, pm, t0, span, x, parts)
+            continue
+        _, _, basis, w = rules[deg]
+        g = np.empty((c, n_modes, deg + 1), dtype=complex)
+        g.real = coef[1 : 1 + n_modes].transpose(1, 0, 2)
+        g.imag = coef[1 + n_modes :].transpose(1, 0, 2)
+        g *= _panel_phases(omega, decay, h, pm, t0)[:, :, None]
+        values[a : a + c] = coef[0] @ basis + g.view(float).reshape(c, -1) @ w
+    return values
+
+
+def _modal_values(omega, decay, h, mid, t0, span, x, parts):
+    """The control at the Chebyshev points ``mid_p + h x_l`` of every panel, shape
+    (panels, m + 1), the points of a panel in increasing order (``x`` reversed): every part
+    evaluated at every point (where :func:`_smooth_values` finds no low degree)."""
+    n_modes, m = omega.size, x.size - 1
+    xa = x[::-1].copy()
+    inner = _inner_phases(omega, decay, h, xa)  # (N, m + 1)
+    values = np.empty((mid.size, m + 1))
+    per = max(1, _POINT_CHUNK // (m + 1))
+    for a in range(0, mid.size, per):
+        pm = mid[a : a + per]
+        at = _parts_at(pm, h, xa, t0, span, parts)  # (2 N + 1, c, m + 1)
+        e = _outer_phases(omega, decay, pm, t0)[:, :, None] * inner[:, None, :]
         val = at[0] + np.einsum("ncl,ncl->cl", e.real, at[1 : 1 + n_modes])
         val -= np.einsum("ncl,ncl->cl", e.imag, at[1 + n_modes :])
-        values[a : a + c] = val
+        values[a : a + pm.size] = val
     return values
 
 
