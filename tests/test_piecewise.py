@@ -240,13 +240,16 @@ def test_the_panel_phases_are_those_of_the_centres():
     for t0, span, panels, decay in (
         (0.0, 2.0, 7491, None),
         (3.7, 1.0, 1000, rng.uniform(0, 5, 5)),
+        (3.7e7, 2.0, 110, None),  # half width 2.5e-10 of t: near MIN_RELATIVE_HALF
+        (-2.45e8, 2.0, 16, rng.uniform(0, 5, 5)),
     ):
         h = span / (2 * panels)
+        assert h >= pw.MIN_RELATIVE_HALF * abs(t0)
         mid = t0 + (2.0 * np.arange(panels) + 1.0) * h
-        part = mid[150:290]
+        part = mid[panels // 5 : panels // 5 + 140]
         got = pw._panel_phases(omega, decay, h, part, t0)
         with mpmath.workdps(40):
-            for i in (0, 37, 139):
+            for i in (0, part.size // 3, part.size - 1):
                 for j in range(omega.size):
                     lam = 1j * mpmath.mpf(omega[j])
                     if decay is not None:

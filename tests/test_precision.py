@@ -494,3 +494,48 @@ def test_the_chebyshev_conversion_redoes_a_product_with_too_few_bits(monkeypatch
     want = np.array([float(w) for w in want])
     for out in (got, again):
         assert np.max(np.abs(out - want)) <= 1e-15 * np.max(np.abs(want))
+
+
+def _exact_chebyshev(coeffs):
+    """Chebyshev coefficients in ``x = 2 tau - 1`` of ``sum_k coeffs[k] tau^k`` (fractions):
+    ``tau^k = 2^-k sum_i C(k, i) x^i`` and ``x^i = 2^(1-i) sum_j C(i, (i-j)/2) T_j``, the
+    ``T_0`` term halved."""
+    from fractions import Fraction
+    from math import comb
+
+    out = [Fraction(0)] * len(coeffs)
+    for k, c in enumerate(coeffs):
+        for i in range(k + 1):
+            xi = Fraction(c) * comb(k, i) / 2**k
+            for j in range(i % 2, i + 1, 2):
+                w = Fraction(comb(i, (i - j) // 2), 2 ** (i - 1)) if i else Fraction(1)
+                out[j] += xi * (w / 2 if (j == 0 and i) else w)
+    return out
+
+
+@pytest.mark.parametrize("power", [0, -1000, 900])
+def test_the_chebyshev_conversion_is_exact_under_power_of_two_scaling(power):
+    """The fixed-point product keeps each polynomial's own exponent: scaling a polynomial by
+    an exact power of two (far into float64's range, both ways) scales its float64
+    coefficients by the same power, bit for bit, real or complex; the unscaled ones match
+    the exact rational conversion to rounding."""
+    from fractions import Fraction
+    from math import comb
+
+    import flint
+
+    be = ArbBackend(256, 31)
+    with be:
+        base = flint.arb_poly([-flint.arb(1) / 3, 1]) ** 30 + flint.arb_poly([0, 0, 7])
+        cplx = flint.acb_poly([flint.acb(1, -2), flint.acb(0.5, 3)]) * base
+        scale = flint.arb(2) ** power
+        got = be.chebyshev([base * scale, cplx * scale, base, cplx])
+    with np.errstate(under="ignore", over="ignore"):
+        assert np.array_equal(got[:, 0].real, np.ldexp(got[:, 2].real, power))
+        assert np.array_equal(got[:, 1].real, np.ldexp(got[:, 3].real, power))
+        assert np.array_equal(got[:, 1].imag, np.ldexp(got[:, 3].imag, power))
+    coeffs = [Fraction(comb(30, k)) * Fraction(-1, 3) ** (30 - k) for k in range(31)]
+    coeffs[2] += 7
+    exact = np.array([float(c) for c in _exact_chebyshev([*coeffs, 0])])
+    ref = got[:, 2].real
+    assert np.max(np.abs(ref - exact)) <= 2 * np.finfo(float).eps * np.max(np.abs(exact))

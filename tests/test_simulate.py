@@ -718,3 +718,70 @@ def test_simulate_piecewise_bad_input():
         sim_module.simulate_piecewise(model, pieces, np.zeros(3))
     with pytest.raises(ValueError, match="simulate"):
         sim_module.simulate_piecewise(FAST, _pieces(0.0, 1.0, 2, 5, seed=1), np.zeros(12))
+    with pytest.raises(ValueError, match="real"):
+        sim_module.simulate_piecewise(
+            model, dataclasses.replace(pieces, coef=pieces.coef * (1 + 1j)), x0
+        )
+    # panels that are not equal and centred: refused, not integrated as if they were
+    uneven = pieces.edges.copy()
+    uneven[2] += 0.3 * pieces.half[0]
+    bad = [
+        dataclasses.replace(pieces, edges=uneven),
+        dataclasses.replace(pieces, mid=pieces.edges[:-1]),
+        dataclasses.replace(pieces, half=2 * pieces.half),
+        dataclasses.replace(pieces, edges=pieces.edges + 1e-3 * pieces.half[0]),
+    ]
+    for b in bad:
+        assert "edges" in sim_module.piecewise_obstacle(model, b)
+        with pytest.raises(ValueError, match="mid"):
+            sim_module.simulate_piecewise(model, b, x0)
+    assert sim_module.piecewise_obstacle(model, pieces) is None
+
+
+def test_simulate_piecewise_refuses_panels_float64_cannot_place():
+    """Far from t = 0 short panels' float64 edges miss mid +- half by more than 1e-9 half
+    widths: refused (a plan there is verified by the quadrature, which samples the
+    control's own evaluator)."""
+    model = HubBeam.from_modal([2.0, 7.5], [0.8, -0.45])
+    near = _pieces(0.0, 2.0, 100, 6, seed=2)
+    far = _pieces(3.7e7, 3.7e7 + 2.0, 100, 6, seed=2)
+    assert sim_module.piecewise_obstacle(model, near) is None
+    reason = sim_module.piecewise_obstacle(model, far)
+    assert reason is not None and "far from 0" in reason
+    with pytest.raises(ValueError, match="far from 0"):
+        sim_module.simulate_piecewise(model, far, np.zeros(model.n_states))
+
+
+def test_simulate_piecewise_estimate_covers_sums_of_one_sign():
+    """A control of one sign on many panels (the panel sums drift instead of cancelling):
+    the error estimate still covers the actual error of int v and of the modes (reference:
+    the same control's exact integral, v = 1 + u / 4 on every panel, in closed form)."""
+    model = HubBeam.from_modal([3.0], [0.7])
+    panels = 20_000
+    pieces = _pieces(0.0, 2.0, panels, 1, seed=4)
+    coef = np.tile([1.0, 0.25], (panels, 1))
+    pieces = dataclasses.replace(pieces, coef=coef)
+    sim = sim_module.simulate_piecewise(model, pieces, np.zeros(model.n_states))
+    with mpmath.workdps(40):
+        h = mpmath.mpf(float(pieces.half[0]))
+        rate = mpmath.mpf(0)
+        angle = mpmath.mpf(0)
+        z = mpmath.mpc(0)
+        w = mpmath.mpf(3.0)
+        t1 = mpmath.mpf(2.0)
+        # v(s) = 1 + (s - mid_p) / (4 h) on [edges_p, edges_p+1], exact float64 edges
+        for p in range(0, panels, 1):
+            lo, hi = mpmath.mpf(float(pieces.edges[p])), mpmath.mpf(float(pieces.edges[p + 1]))
+            mid = mpmath.mpf(float(pieces.mid[p]))
+            a0, a1 = 1 - mid / (4 * h), 1 / (4 * h)  # v = a0 + a1 s
+            rate += a0 * (hi - lo) + a1 * (hi**2 - lo**2) / 2
+            angle += (t1 * a0) * (hi - lo) + (t1 * a1 - a0) * (hi**2 - lo**2) / 2
+            angle -= a1 * (hi**3 - lo**3) / 3
+            # int e^{-i w (t1 - s)} (a0 + a1 s) ds
+            e_hi, e_lo = mpmath.exp(1j * w * (hi - t1)), mpmath.exp(1j * w * (lo - t1))
+            z += (a0 + a1 * hi) * e_hi / (1j * w) - (a0 + a1 * lo) * e_lo / (1j * w)
+            z -= a1 * (e_hi - e_lo) / (1j * w) ** 2
+        z *= 1j * mpmath.mpf(0.7)
+        ref = np.array([float(angle), float(rate), float(z.real), float(z.imag)])
+    err = np.linalg.norm(sim.x_final - ref)
+    assert err <= sim.error_estimate

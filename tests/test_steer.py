@@ -836,3 +836,28 @@ def test_a_plan_too_long_to_verify_is_refused_by_name():
     with pytest.raises(ValueError, match=r"verifying this plan needs .* panels"):
         steer_module._verify_panels(model, s, 1e12)
     assert steer_module._verify_panels(model, s, 2.0) >= 2
+
+
+def test_an_evaluator_that_misplaces_panels_is_not_verified_exactly(monkeypatch):
+    """The exact verifier reads the coefficients; an evaluator that looks up the wrong panel
+    is caught panel by panel, and the plan then goes to the quadrature, which samples that
+    evaluator (and refuses the plan)."""
+    import importlib
+
+    steer_module = importlib.import_module("hubbeam.steer")
+    pw = importlib.import_module("hubbeam.piecewise")
+    model = HubBeam(BEAM, 12)
+    x0, x1 = _vibrating(model), model.state(1.0)
+    good = steer(model, x0, x1, 0.0, 2.0)
+    assert good.verification.method == "exact"
+    assert steer_module._evaluator_agrees(good._control.piecewise)
+    real_local = pw.PiecewiseChebyshev._local
+
+    def shifted(self, t):
+        idx, x = real_local(self, t)
+        return np.minimum(idx + (idx == 7), self.mid.size - 1), x  # panel 7 reads panel 8
+
+    monkeypatch.setattr(pw.PiecewiseChebyshev, "_local", shifted)
+    assert not steer_module._evaluator_agrees(good._control.piecewise)
+    with pytest.raises(PrecisionError, match="does not meet"):
+        steer(model, x0, x1, 0.0, 2.0)

@@ -457,7 +457,9 @@ def _panel_phases(omega, decay, h, pm, t0):
     ``p = p_0 + q B + r`` splits the first term's factor into ``e^{i w (2 p_0 + 2 q B) h}``
     and ``e^{i w (2 r + 1) h}``, each phase formed in double-double and reduced mod
     ``2 pi`` like :func:`hubbeam.flat._reduced_phase`, so that only ``2 sqrt(c)``
-    exponentials per mode are evaluated; ``e^{i w e_p}`` is ``1 + i w e_p`` to rounding."""
+    exponentials per mode are evaluated; ``e^{(i w - decay) e_p}`` is its Taylor polynomial
+    of degree 3 (``|w e_p|`` is at most ``w h 2^-20`` for panels no shorter than
+    :data:`MIN_RELATIVE_HALF` of ``|t|``, below ``1e-4``: the rest is below 1e-17)."""
     c = pm.size
     d_hi = pm - t0
     bb = d_hi - pm
@@ -472,7 +474,8 @@ def _panel_phases(omega, decay, h, pm, t0):
     within = _phase_factors(omega, decay, h, 2.0 * np.arange(bsz) + 1.0)  # (N, B)
     rot = (blocks[:, :, None] * within[:, None, :]).reshape(omega.size, -1)[:, :c].T
     lam = 1j * omega if decay is None else 1j * omega - decay
-    return rot * (1.0 + np.outer(off, lam))
+    z = np.outer(off, lam)
+    return rot * (1.0 + z * (1.0 + z * (0.5 + z / 6.0)))
 
 
 def _phase_factors(omega, decay, h, k):

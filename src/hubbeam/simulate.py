@@ -78,6 +78,7 @@ __all__ = [
     "MIN_PANELS",
     "Simulation",
     "free_response",
+    "piecewise_obstacle",
     "simulate",
     "simulate_piecewise",
     "terminal_error",
@@ -326,8 +327,9 @@ def simulate_piecewise(
     ``T_k`` times ``e^{a u}`` (exact to rounding; ``a`` itself in double-double); the
     rigid mode takes ``int T_k`` and ``int u T_k``. The float64 panel edges and centres do
     not bisect exactly: the few ``1e-16 |t|`` by which ``[mid - half, mid + half]`` misses
-    ``[edges[p], edges[p + 1]]`` are added to first order (exactly, by two-sum). The free
-    motion is exact.
+    ``[edges[p], edges[p + 1]]`` are added to second order (exactly, by two-sum); panels
+    that miss by more than :data:`MAX_EDGE_MISS` half widths are refused
+    (:func:`piecewise_obstacle`). The free motion is exact.
 
     Parameters
     ----------
@@ -339,10 +341,10 @@ def simulate_piecewise(
     x0 : array_like, shape (n_states,)
         State at ``edges[0]``.
     error_estimate : bool, optional
-        Compute the moments again with a rule of other nodes (more of them) and give the
-        distance between the two terminal states as
-        :attr:`Simulation.error_estimate`: it covers the moments' truncation and, the
-        two computations rounding differently, about what rounding does (default).
+        Compute the moments again with a rule of other nodes (more of them); the distance
+        between the two terminal states (the moments' truncation) plus the typical
+        rounding of the sums over panels (:func:`_summation_rounding`) is
+        :attr:`Simulation.error_estimate` (default).
 
     Returns
     -------
@@ -353,52 +355,60 @@ def simulate_piecewise(
     Raises
     ------
     ValueError
-        For a bad ``x0``, panels of unequal width, non-finite or ill-shaped arrays, or
-        panels so wide against the fastest mode (``omega_max half`` above
-        :data:`MAX_EXACT_SWING`) that the moment rule would need too many nodes (use
-        :func:`simulate`); the message names the attribute.
+        For a bad ``x0``; non-finite, complex or ill-shaped arrays; panels of unequal
+        width, or edges and centres that miss equal centred panels (far from ``t = 0``
+        float64 cannot place short panels); or panels so wide against the fastest mode
+        (``omega_max half`` above :data:`MAX_EXACT_SWING`) that the moment rule would need
+        too many nodes. Use :func:`simulate` for those; the message names the attribute.
     TypeError
         If ``model`` is not a :class:`HubBeam` or ``control`` lacks the attributes.
     """
     _check_model(model)
-    edges, mid, half, coef = _check_pieces(control)
+    pieces = _check_pieces(control)
     x0 = model.check_state(x0, "x0")
+    obstacle = _obstacle(model, pieces)
+    if obstacle is not None:
+        raise ValueError(obstacle)
+    edges, mid, half, coef, geo = pieces
     t0, t1 = float(edges[0]), float(edges[-1])
     h = float(half[0])
     wd, decay, _ = _rates(model)
-    lam_abs = float(np.max(model.omega))  # |lambda_j| = omega_j, damped or not
-    if not lam_abs * h <= MAX_EXACT_SWING:
-        raise ValueError(
-            f"control panels of half width {h:.3g} sweep {lam_abs * h:.3g} rad of the fastest "
-            f"mode (more than {MAX_EXACT_SWING:g}): too wide for the exact moments; use "
-            "simulate()"
-        )
+    lam = 1j * wd if decay is None else decay + 1j * wd
     m = coef.shape[1] - 1
-    q = _moment_nodes(m, lam_abs * h)
+    q = _moment_nodes(m, float(np.max(model.omega)) * h)
     rules = (q, q + 8) if error_estimate else (q,)
     moments = [_moments(wd, decay, h, m, n) for n in rules]
 
-    # first-order edge corrections: [mid - h, mid + h] against [edges[p], edges[p + 1]]
-    s_hi, s_lo = _two_sum(edges[1:], -mid)
-    up = ((s_hi - h) + s_lo) * coef.sum(axis=1)  # (edges[p+1] - mid - h) v(edges[p+1])
-    s_hi, s_lo = _two_sum(edges[:-1], -mid)
-    down = ((s_hi + h) + s_lo) * (coef @ (-1.0) ** np.arange(m + 1))
-    d_hi, d_lo = _two_sum(t1, -mid)  # t1 - mid, exactly
-    lag = d_hi + d_lo
-    end_rate = float(np.sum(up - down))
-    end_angle = float(np.sum(up * (lag - h) - down * (lag + h)))
-
-    # per mode and panel: e^{-lambda (t1 - mid)}; e^{+-lambda h} at the panel ends
-    kernel = _panel_kernel(wd, decay, h, d_hi, d_lo)  # (N, P)
+    # the panels [edges_p, edges_p+1] against [mid - h, mid + h]: to second order in the
+    # misses, with g = K v and g' = K (lambda v + v' / h) at the ends (K' = lambda K)
+    k = np.arange(m + 1, dtype=float)
+    v_up, dv_up = coef.sum(axis=1), coef @ (k * k)
+    sign = (-1.0) ** np.arange(m + 1)
+    v_down, dv_down = coef @ sign, -(coef @ (sign * k * k))
+    d_up, d_down, lag = geo.up, geo.down, geo.lag
+    up1 = d_up * v_up + 0.5 * d_up * d_up * dv_up / h  # the parts without lambda
+    up2 = 0.5 * d_up * d_up * v_up  # times lambda
+    down1 = d_down * v_down + 0.5 * d_down * d_down * dv_down / h
+    down2 = 0.5 * d_down * d_down * v_down
+    end_rate = float(np.sum(up1 - down1))
+    end_angle = float(  # kernel t1 - s: g' = -v + (t1 - s) v' / h
+        np.sum(up1 * (lag - h) - up2 - down1 * (lag + h) + down2)
+    )
     h_hi, h_lo = _two_prod(wd, h)
-    edge_up, edge_down = _expmi(-h_hi, -h_lo), _expmi(h_hi, h_lo)
+    edge_up, edge_down = _expmi(-h_hi, -h_lo), _expmi(h_hi, h_lo)  # e^{+-i w h}
     if decay is not None:
         edge_up, edge_down = edge_up * np.exp(decay * h), edge_down * np.exp(-decay * h)
-    # sum_p kernel[j, p] c[p, k]: once, for every rule's moments
-    weighted = np.empty((m + 1, wd.size), dtype=complex)
-    weighted.real = coef.T @ kernel.real.T
-    weighted.imag = coef.T @ kernel.imag.T
-    ends = edge_up * (kernel @ up) - edge_down * (kernel @ down)
+
+    # sum_p K[j, p] c[p, k] (once, for every rule's moments) and the end terms, in chunks
+    weighted = np.zeros((m + 1, wd.size), dtype=complex)
+    ends = np.zeros(wd.size, dtype=complex)
+    per = max(1, _CHUNK_ELEMENTS // (4 * wd.size))
+    for a in range(0, mid.size, per):
+        kern = _panel_kernel(wd, decay, h, geo.r[a : a + per], geo.off[a : a + per])
+        weighted.real += coef[a : a + per].T @ kern.real.T
+        weighted.imag += coef[a : a + per].T @ kern.imag.T
+        ends += edge_up * (kern @ up1[a : a + per] + lam * (kern @ up2[a : a + per]))
+        ends -= edge_down * (kern @ down1[a : a + per] + lam * (kern @ down2[a : a + per]))
     col = coef.sum(axis=0)  # sum_p c[p, k]
     lag_col = lag @ coef  # sum_p (t1 - mid_p) c[p, k]
 
@@ -416,8 +426,9 @@ def simulate_piecewise(
     x_final = finals[0]
     est = float("nan")
     if error_estimate:
+        sums = (col, lag_col, weighted)
         est = float(np.linalg.norm(finals[1] - x_final)) + _summation_rounding(
-            model, coef, h, moments[0], t1 - t0
+            model, coef, h, moments[0], t1 - t0, sums
         )
     x = np.stack([x0, x_final], axis=1)
     t_out = np.array([t0, t1])
@@ -428,37 +439,90 @@ def simulate_piecewise(
     )
 
 
-def _summation_rounding(model: HubBeam, coef: np.ndarray, h: float, moments, span: float):
+def piecewise_obstacle(model: HubBeam, control: object) -> str | None:
+    """Why :func:`simulate_piecewise` would refuse ``control`` for ``model``, or None.
+
+    It refuses panels sweeping more than :data:`MAX_EXACT_SWING` radians of the fastest
+    mode, and panels whose float64 edges miss ``mid +- half`` by more than
+    :data:`MAX_EDGE_MISS` half widths (far from ``t = 0`` on short panels, where the ends of
+    a panel are not resolved by float64 times: :func:`simulate` then samples the control
+    itself). Malformed arrays raise as in :func:`simulate_piecewise`.
+    """
+    _check_model(model)
+    return _obstacle(model, _check_pieces(control))
+
+
+def _obstacle(model: HubBeam, pieces) -> str | None:
+    half, geo = pieces[2], pieces[4]
+    h = float(half[0])
+    swing = float(np.max(model.omega)) * h
+    if not swing <= MAX_EXACT_SWING:
+        return (
+            f"control panels of half width {h:.3g} sweep {swing:.3g} rad of the fastest mode "
+            f"(more than {MAX_EXACT_SWING:g}): too wide for the exact moments; use simulate()"
+        )
+    miss = max(float(np.max(np.abs(geo.up))), float(np.max(np.abs(geo.down))), 0.0) / h
+    miss = max(miss, float(np.max(np.abs(geo.off))) / h)
+    if not miss <= MAX_EDGE_MISS:
+        return (
+            f"control.edges and control.mid miss the panels mid +- half by up to {miss:.2g} "
+            f"half widths (more than {MAX_EDGE_MISS:g}): the panels are not equal and "
+            "centred, or too short for float64 times this far from 0; use simulate()"
+        )
+    return None
+
+
+#: Largest miss, in half widths, of the float64 panel edges and centres against equal
+#: centred panels that :func:`simulate_piecewise` accepts (its end terms are exact to second
+#: order in it, and the evaluator of a re-expansion does not clip within it).
+MAX_EDGE_MISS = 1e-9
+
+
+def _summation_rounding(model: HubBeam, coef, h: float, moments, span: float, sums):
     """What rounding typically does to the sums over the ``P`` panels, which both moment
-    rules share: a sum of ``P`` terms of random sign rounds by about ``eps sqrt(P)`` times
-    their 2-norm (its partial sums grow like ``sqrt(p)``). Per coefficient ``k`` that is
-    ``eps sqrt(P) |c_k|_2`` (the kernels have modulus at most 1), carried to ``z_j`` by
-    ``h |b_j| sum_k |M_kj|``, to the rate by ``h sum_k |int T_k|`` and to the angle by the
-    span times that. Measured 10 to 200 times the actual rounding (against the same sums in
-    ``numpy.longdouble``, plans of benchmarks/bench_speed.py)."""
+    rules share. A sum of ``P`` terms rounds by about ``eps sqrt(P)`` times the 2-norm of
+    its terms (partial sums of a random walk grow like ``sqrt(p)``) plus ``eps sqrt(P)``
+    times the sum itself (a drift: terms of one sign); per coefficient ``k`` that is
+    ``eps sqrt(P) (|c_k|_2 + |S_k|)`` for each sum ``S_k`` (the kernels have modulus at
+    most 1), carried to ``z_j`` by ``h |b_j| |M_kj|``, to the rate by ``h |int T_k|`` and to
+    the angle through ``int (t1 - s) v``. Measured 2 to 200 times the actual rounding
+    (against the same sums in ``numpy.longdouble``: plans of benchmarks/bench_speed.py, and
+    controls of one sign on up to 2e5 panels)."""
     rigid, modal = moments
+    col, lag_col, weighted = sums
     eps = np.finfo(float).eps
-    size = eps * math.sqrt(coef.shape[0]) * np.sqrt(np.sum(coef * coef, axis=0))  # (m + 1,)
-    rate = h * float(size @ np.abs(rigid[:, 0]))
-    z = h * np.abs(np.asarray(model.b, dtype=float)) * (size @ np.abs(modal))
-    return math.hypot(rate * max(1.0, span), rate, float(np.linalg.norm(z)))
+    root = eps * math.sqrt(coef.shape[0])
+    norm = np.sqrt(np.sum(coef * coef, axis=0))  # (m + 1,)
+    rate = h * root * float(np.abs(rigid[:, 0]) @ (norm + np.abs(col)))
+    angle = (
+        h
+        * root
+        * float(
+            np.abs(rigid[:, 0]) @ (span * norm + np.abs(lag_col))
+            + h * (np.abs(rigid[:, 1]) @ (norm + np.abs(col)))
+        )
+    )
+    z = h * root * np.abs(np.asarray(model.b, dtype=float))
+    z = z * np.sum(np.abs(modal) * (norm[:, None] + np.abs(weighted)), axis=0)
+    return math.hypot(angle, rate, float(np.linalg.norm(z)))
 
 
-def _panel_kernel(wd: np.ndarray, decay, h: float, d_hi: np.ndarray, d_lo: np.ndarray):
-    """``e^{-lambda_j (t1 - mid_p)}`` (shape (N, P)) for panels of equal half width ``h``,
-    ``t1 - mid_p = d_hi + d_lo`` exactly.
+def _panel_kernel(wd: np.ndarray, decay, h: float, r: np.ndarray, off: np.ndarray):
+    """``e^{-lambda_j (t1 - mid_p)}`` (shape (N, c)) for consecutive panels of equal half
+    width ``h``, numbered ``r`` (decreasing by one) from the end: ``t1 - mid_p = (2 r + 1) h
+    + e_p`` with the float64 centres' offsets ``e_p = off`` (formed exactly).
 
-    With ``r = P - 1 - p`` counted from the end, ``t1 - mid_p = (2 r + 1) h + e_p`` where the
-    float64 centres' offset ``e_p`` (a few ulps of ``t``) is formed exactly; ``r = q B + s``
-    splits the first factor into ``e^{-lambda 2 B h q}`` and ``e^{-lambda (2 s + 1) h}``
-    (phases in double-double, as in :func:`_interval_integrals`), so that only ``2 sqrt(P)``
-    exponentials per mode are evaluated, and ``e^{-lambda e_p}`` is ``1 - lambda e_p`` to
-    rounding (``|lambda e_p|`` is below ``1e-9``)."""
-    n_pan = d_hi.size
+    ``r = r_0 + q B + s`` splits ``e^{-lambda (2 r + 1) h}`` into ``e^{-lambda 2 (r_0 + q B)
+    h}`` and ``e^{-lambda (2 s + 1) h}`` (phases in double-double, as in
+    :func:`_interval_integrals`), so that only ``2 sqrt(c)`` exponentials per mode are
+    evaluated; ``e^{-lambda e_p}`` is its Taylor polynomial of degree 3 (``|lambda e_p|``
+    is at most ``MAX_EXACT_SWING MAX_EDGE_MISS``, 2.6e-7: the rest is below 1e-27)."""
+    n_pan = r.size
+    r0 = float(r[-1])  # the smallest
     bsz = max(1, math.isqrt(n_pan))
     n_q = -(-n_pan // bsz)
     k_in = 2.0 * np.arange(bsz) + 1.0
-    k_out = 2.0 * bsz * np.arange(n_q, dtype=float)
+    k_out = 2.0 * (r0 + bsz * np.arange(n_q, dtype=float))
     inner = _expmi(*_outer_phase(wd, np.full(bsz, h), k_in))  # (N, B)
     outer = _expmi(*_outer_phase(wd, np.full(n_q, h), k_out))  # (N, nq)
     if decay is not None:
@@ -466,11 +530,9 @@ def _panel_kernel(wd: np.ndarray, decay, h: float, d_hi: np.ndarray, d_lo: np.nd
             inner = inner * np.exp(-np.outer(decay, h * k_in))
             outer = outer * np.exp(-np.outer(decay, h * k_out))
     kern = (outer[:, :, None] * inner[:, None, :]).reshape(wd.size, -1)[:, n_pan - 1 :: -1]
-    r = np.arange(n_pan - 1, -1, -1, dtype=float)
-    p_hi, p_lo = _two_prod(2.0 * r + 1.0, h)  # (2 r + 1) h exactly
-    off = (d_hi - p_hi) + (d_lo - p_lo)  # e_p
     lam = 1j * wd if decay is None else decay + 1j * wd
-    return kern * (1.0 - np.outer(lam, off))
+    z = -np.outer(lam, off)
+    return kern * (1.0 + z * (1.0 + z * (0.5 + z / 6.0)))
 
 
 #: Largest phase (radians) ``omega_max half`` a control panel may sweep in
@@ -530,7 +592,34 @@ def _check_pieces(control: object):
         raise ValueError("control.coef must have shape (panels, degree + 1)")
     if not (half[0] > 0 and np.all(half == half[0])):
         raise ValueError("control.half must be one positive width for every panel")
-    return edges, mid, half, coef
+    if np.iscomplexobj(np.asarray(control.coef)):  # type: ignore[attr-defined]
+        raise ValueError("control.coef must be real")
+    return edges, mid, half, coef, _geometry(edges, mid, float(half[0]))
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """Exact misses of float64 panels against equal centred ones of half width ``h``:
+    ``up = edges[p+1] - (mid_p + h)``, ``down = edges[p] - (mid_p - h)``, ``lag = t1 -
+    mid_p`` (rounded), ``r = P - 1 - p`` and ``off = (t1 - mid_p) - (2 r + 1) h``."""
+
+    up: np.ndarray
+    down: np.ndarray
+    lag: np.ndarray
+    r: np.ndarray
+    off: np.ndarray
+
+
+def _geometry(edges: np.ndarray, mid: np.ndarray, h: float) -> _Geometry:
+    s_hi, s_lo = _two_sum(edges[1:], -mid)
+    up = (s_hi - h) + s_lo
+    s_hi, s_lo = _two_sum(edges[:-1], -mid)
+    down = (s_hi + h) + s_lo
+    d_hi, d_lo = _two_sum(edges[-1], -mid)  # t1 - mid, exactly
+    r = np.arange(mid.size - 1, -1, -1, dtype=float)
+    p_hi, p_lo = _two_prod(2.0 * r + 1.0, h)  # (2 r + 1) h exactly
+    off = (d_hi - p_hi) + (d_lo - p_lo)
+    return _Geometry(up, down, d_hi + d_lo, r, off)
 
 
 def _rates(model: HubBeam):

@@ -610,15 +610,16 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
 def _verify_exact(model, series, control, x0, x1, span, tolerance: float, floor: float, early):
     """:func:`_verify` for a piecewise re-expansion on equal panels: integrated exactly
     from its coefficients (:func:`hubbeam.simulate.simulate_piecewise`), no sampling. None
-    where that does not apply (another control, panels too wide for the fastest mode) or
+    where that does not apply (another control, or one it refuses:
+    :func:`hubbeam.simulate.piecewise_obstacle`) or
     its own error estimate exceeds ``max(0.1 tolerance, floor)``: the quadrature then
     decides."""
-    from .simulate import MAX_EXACT_SWING, simulate_piecewise
+    from .simulate import piecewise_obstacle, simulate_piecewise
 
     half = getattr(control, "half", None)
     if half is None or not np.all(half == half[0]):
         return None
-    if float(np.max(model.omega)) * float(half[0]) > MAX_EXACT_SWING:
+    if piecewise_obstacle(model, control) is not None or not _evaluator_agrees(control):
         return None
     sim = simulate_piecewise(model, control, x0)
     err = _norm(sim.x_final - x1)
@@ -631,6 +632,21 @@ def _verify_exact(model, series, control, x0, x1, span, tolerance: float, floor:
     if err + spread <= tolerance:
         noise = _noise_effect(model, series, span)
     return err, spread + noise, noise, "exact"
+
+
+def _evaluator_agrees(control) -> bool:
+    """Whether the re-expansion's evaluator (what :meth:`Maneuver.control` returns) gives,
+    at one time inside every panel (a quarter width off the centre, alternately left and
+    right), its panel's own series summed directly (``numpy``'s Chebyshev basis): to within
+    ``8 (m + 1) eps sum_k |c_pk|``. The exact integration reads the coefficients, not the
+    evaluator; this ties the two, panel by panel."""
+    mid, half, coef = control.mid, control.half, control.coef
+    side = np.where(np.arange(mid.size) % 2 == 0, -0.5, 0.5)
+    t = mid + side * half
+    u = (t - mid) / half
+    ref = np.sum(np.polynomial.chebyshev.chebvander(u, coef.shape[1] - 1) * coef, axis=1)
+    room = 8.0 * coef.shape[1] * np.finfo(float).eps * np.sum(np.abs(coef), axis=1)
+    return bool(np.all(np.abs(control(t) - ref) <= room + np.finfo(float).tiny))
 
 
 #: A float64 plan whose predicted error (:func:`_predicted_effect`) exceeds this many times
