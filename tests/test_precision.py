@@ -539,3 +539,17 @@ def test_the_chebyshev_conversion_is_exact_under_power_of_two_scaling(power):
     exact = np.array([float(c) for c in _exact_chebyshev([*coeffs, 0])])
     ref = got[:, 2].real
     assert np.max(np.abs(ref - exact)) <= 2 * np.finfo(float).eps * np.max(np.abs(exact))
+
+
+@pytest.mark.parametrize("degree", [540, 900, 2000])
+def test_a_low_degree_polynomial_in_a_high_degree_backend_converts(degree):
+    """Little cancellation at many bits: the fixed-point values stay within float64 (a unit
+    per polynomial), and (1 - tau)^2 comes out as 3/8 T_0 - 1/2 T_1 + 1/8 T_2 exactly."""
+    import flint
+
+    be = ArbBackend(2 * degree + 200, degree)
+    with be:
+        cheb = be.chebyshev([flint.arb_poly([1, -2, 1]), flint.acb_poly([0, 1j])])
+    assert np.array_equal(cheb[:3, 0].real, [0.375, -0.5, 0.125])
+    assert np.all(cheb[3:, 0] == 0)
+    assert np.array_equal(cheb[:2, 1], [0.5j, 0.5j]) and np.all(cheb[2:, 1] == 0)

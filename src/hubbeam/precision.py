@@ -326,23 +326,32 @@ class ArbBackend:
             m, n_col, [ints[i][k] for k in range(m) for i in range(n_col)]
         )
         shift = -2 * (m - 1)  # the integer matrix is 4^(m-1) times the true one
-        vals = np.array([_scaled((int(e), 0), shift) for e in prod.entries()])
-        vals = vals.reshape(m, n_col)  # in units of 2^E of each column
+        entries = [int(e) for e in prod.entries()]
         with np.errstate(over="ignore", invalid="ignore"):
             rads = (_monomial_to_chebyshev_float(m) @ np.array(slack).T) * (1.0 + 1e-12)
         out = np.empty((m, len(is_complex)), dtype=complex if any(is_complex) else float)
         col = 0
         for k, cplx in enumerate(is_complex):
             n_parts = 2 if cplx else 1
-            coef = vals[:, col] + 1j * vals[:, col + 1] if cplx else vals[:, col]
-            radius = float(np.sum(rads[:, col : col + n_parts]))
+            cols = range(col, col + n_parts)
+            # a unit per polynomial: its largest result becomes about 2^60, so that neither
+            # the values nor their radii leave float64's range in that unit
+            top = max(abs(entries[j * n_col + i]).bit_length() for j in range(m) for i in cols)
+            unit = 60 - top
+            part = np.array(
+                [[_scaled((entries[j * n_col + i], 0), unit) for i in cols] for j in range(m)]
+            )
+            coef = part[:, 0] + 1j * part[:, 1] if cplx else part[:, 0]
+            with np.errstate(over="ignore", under="ignore"):  # radii in the same unit
+                radius = float(np.sum(np.ldexp(rads[:, col : col + n_parts], unit - shift)))
             scale = float(np.max(np.abs(coef)))
             if not np.isfinite(radius) or radius > 0.5e-17 * scale:
                 if scale > 0 or radius > 0:
                     return None, radius / max(scale, 1e-300)
+            back = shift + exps[col] - unit  # from the unit to the true scale
             with np.errstate(over="ignore", under="ignore"):
-                out[:, k] = np.ldexp(coef.real, exps[col]) + (
-                    1j * np.ldexp(coef.imag, exps[col]) if cplx else 0.0
+                out[:, k] = np.ldexp(coef.real, back) + (
+                    1j * np.ldexp(coef.imag, back) if cplx else 0.0
                 )
             if not np.all(np.isfinite(out[:, k])):
                 raise InsufficientPrecision("a Chebyshev coefficient exceeds float64")

@@ -578,6 +578,8 @@ def _check_pieces(control: object):
     names = ("edges", "mid", "half", "coef")
     arrs = []
     for name, a in zip(names, raw, strict=True):
+        if np.iscomplexobj(np.asarray(a)):
+            raise ValueError(f"control.{name} must be real")
         arr = np.asarray(a, dtype=float)
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"control.{name} must be finite")
@@ -592,8 +594,6 @@ def _check_pieces(control: object):
         raise ValueError("control.coef must have shape (panels, degree + 1)")
     if not (half[0] > 0 and np.all(half == half[0])):
         raise ValueError("control.half must be one positive width for every panel")
-    if np.iscomplexobj(np.asarray(control.coef)):  # type: ignore[attr-defined]
-        raise ValueError("control.coef must be real")
     return edges, mid, half, coef, _geometry(edges, mid, float(half[0]))
 
 
