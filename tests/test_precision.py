@@ -515,10 +515,9 @@ def _exact_chebyshev(coeffs):
 
 @pytest.mark.parametrize("power", [0, -1000, 900])
 def test_the_chebyshev_conversion_is_exact_under_power_of_two_scaling(power):
-    """The fixed-point product keeps each polynomial's own exponent: scaling a polynomial by
-    an exact power of two (far into float64's range, both ways) scales its float64
-    coefficients by the same power, bit for bit, real or complex; the unscaled ones match
-    the exact rational conversion to rounding."""
+    """Scaling a polynomial by an exact power of two (far into float64's range, both ways)
+    scales its float64 coefficients by the same power, bit for bit where they are normal,
+    real or complex; the unscaled ones match the exact rational conversion to rounding."""
     from fractions import Fraction
     from math import comb
 
@@ -530,10 +529,17 @@ def test_the_chebyshev_conversion_is_exact_under_power_of_two_scaling(power):
         cplx = flint.acb_poly([flint.acb(1, -2), flint.acb(0.5, 3)]) * base
         scale = flint.arb(2) ** power
         got = be.chebyshev([base * scale, cplx * scale, base, cplx])
+    tiny = np.finfo(float).smallest_normal
     with np.errstate(under="ignore", over="ignore"):
-        assert np.array_equal(got[:, 0].real, np.ldexp(got[:, 2].real, power))
-        assert np.array_equal(got[:, 1].real, np.ldexp(got[:, 3].real, power))
-        assert np.array_equal(got[:, 1].imag, np.ldexp(got[:, 3].imag, power))
+        for a, b in (
+            (got[:, 0].real, got[:, 2].real),
+            (got[:, 1].real, got[:, 3].real),
+            (got[:, 1].imag, got[:, 3].imag),
+        ):
+            want = np.ldexp(b, power)
+            normal = np.abs(want) >= tiny  # subnormal results are rounded once, not twice
+            assert np.array_equal(a[normal], want[normal])
+            assert np.all(np.abs(a[~normal] - want[~normal]) <= 2.0**-1074)
     coeffs = [Fraction(comb(30, k)) * Fraction(-1, 3) ** (30 - k) for k in range(31)]
     coeffs[2] += 7
     exact = np.array([float(c) for c in _exact_chebyshev([*coeffs, 0])])
@@ -543,8 +549,8 @@ def test_the_chebyshev_conversion_is_exact_under_power_of_two_scaling(power):
 
 @pytest.mark.parametrize("degree", [540, 900, 2000])
 def test_a_low_degree_polynomial_in_a_high_degree_backend_converts(degree):
-    """Little cancellation at many bits: the fixed-point values stay within float64 (a unit
-    per polynomial), and (1 - tau)^2 comes out as 3/8 T_0 - 1/2 T_1 + 1/8 T_2 exactly."""
+    """Little cancellation at many bits: (1 - tau)^2 comes out as 3/8 T_0 - 1/2 T_1 +
+    1/8 T_2 exactly, and i tau as i/2 (T_0 + T_1)."""
     import flint
 
     be = ArbBackend(2 * degree + 200, degree)

@@ -19,7 +19,6 @@ float64, which is what the fast evaluator of a plan uses.
 
 from __future__ import annotations
 
-import math
 from fractions import Fraction
 from functools import lru_cache
 from math import comb
@@ -244,11 +243,10 @@ class ArbBackend:
     def chebyshev(self, polys: list) -> np.ndarray:
         """Chebyshev coefficients, shape ``(degree + 1, len(polys))``, in float64.
 
-        An exact integer matrix product: the monomial coefficients (real and imaginary parts
-        as columns) in fixed point at ``keep`` bits below each column's largest, times the
-        exact integer matrix of ``((1 + x)/2)^k`` in the Chebyshev basis
-        (:func:`_monomial_to_chebyshev`), with a bound that covers the balls' own radii and
-        the truncation (:meth:`_converted`). The
+        A ball matrix product: the monomial coefficients (real and imaginary parts as
+        columns) times the exact integer matrix of ``((1 + x)/2)^k`` in the Chebyshev basis
+        (:func:`_monomial_to_chebyshev`), in ``arb_mat`` arithmetic at ``keep`` bits, so
+        that each result's radius covers the balls' own radii and every rounding. The
         conversion cancels about ``1.5 m`` bits of the ``m`` monomial coefficients
         (measured 1.46-1.57 m for the plans of benchmarks/bench_speed.py), so ``keep =
         1.75 m + 96`` bits usually suffice; where they do not, the product is redone at
@@ -291,95 +289,35 @@ class ArbBackend:
 
     def _converted(self, columns: list, is_complex: list, m: int, keep: int):
         """``(coefficients, None)``, or ``(None, relative uncertainty)`` when some
-        polynomial is not known to about 1e-17 at ``keep`` bits.
-
-        Each polynomial's midpoints (both columns of a complex one) become integers in fixed
-        point, ``keep`` bits below its largest: ``x_k = X_k 2^E + d_k`` with ``0 <= d_k <
-        2^E`` (exact shifts; ``d_k = 0`` where no bit is cut off). The product with the
-        integer matrix is exact (``fmpz_mat``, 1.6x faster than the same product in
-        ``arb_mat``, measured at 329 x 329 x 80). The
-        true matrix is nonnegative (the Chebyshev coefficients of ``((1 + x)/2)^k``), so
-        each result is uncertain by at most ``M (r + 2^E)`` for the balls' radii ``r``
-        (formed in float64 in units of ``2^E``, with a margin); each result is then rounded
-        once to float64 (:func:`_scaled`)."""
+        polynomial is not known to about 1e-17 at ``keep`` bits."""
         f = self.flint
-        ints, slack, exps = [], [], []
-        col = 0
-        for cplx in is_complex:
-            group = columns[col : col + (2 if cplx else 1)]
-            col += len(group)
-            mids = [[_exact(c.mid()) for c in cc] for cc in group]
-            tops = [e + abs(a).bit_length() for cc in mids for a, e in cc if a]
-            big = max(tops) - keep if tops else 0
-            for cc, mm in zip(group, mids, strict=True):
-                ints.append([a << (e - big) if e >= big else a >> (big - e) for a, e in mm])
-                # the radius, and one unit where bits were cut off
-                slack.append(
-                    [
-                        _scaled(_exact(c.rad()), -big) + (1.0 if e < big and a else 0.0)
-                        for c, (a, e) in zip(cc, mm, strict=True)
-                    ]
-                )
-                exps.append(big)
-        n_col = len(ints)
-        prod = _monomial_to_chebyshev(m) * f.fmpz_mat(
-            m, n_col, [ints[i][k] for k in range(m) for i in range(n_col)]
-        )
-        shift = -2 * (m - 1)  # the integer matrix is 4^(m-1) times the true one
-        entries = [int(e) for e in prod.entries()]
-        with np.errstate(over="ignore", invalid="ignore"):
-            rads = (_monomial_to_chebyshev_float(m) @ np.array(slack).T) * (1.0 + 1e-12)
+        saved = f.ctx.prec
+        f.ctx.prec = keep
+        try:
+            x = f.arb_mat(m, len(columns), [c[i] for i in range(m) for c in columns])
+            # the integer matrix is 4^(m-1) times the true one: an exact power of two
+            prod = (_monomial_to_chebyshev_arb(m) * x) * f.arb(2) ** (-2 * (m - 1))
+        finally:
+            f.ctx.prec = saved
+        entries = prod.entries()
+        mids = np.array([float(e.mid()) for e in entries]).reshape(m, len(columns))
+        rads = np.array([float(e.rad()) for e in entries]).reshape(m, len(columns))
+        rads *= 1.0 + 1e-12  # float() of a radius may round down
+        if not np.all(np.isfinite(mids)):
+            raise InsufficientPrecision("a Chebyshev coefficient exceeds float64")
         out = np.empty((m, len(is_complex)), dtype=complex if any(is_complex) else float)
         col = 0
         for k, cplx in enumerate(is_complex):
             n_parts = 2 if cplx else 1
-            cols = range(col, col + n_parts)
-            # a unit per polynomial: its largest result becomes about 2^60, so that neither
-            # the values nor their radii leave float64's range in that unit
-            top = max(abs(entries[j * n_col + i]).bit_length() for j in range(m) for i in cols)
-            unit = 60 - top
-            part = np.array(
-                [[_scaled((entries[j * n_col + i], 0), unit) for i in cols] for j in range(m)]
-            )
-            coef = part[:, 0] + 1j * part[:, 1] if cplx else part[:, 0]
-            with np.errstate(over="ignore", under="ignore"):  # radii in the same unit
-                radius = float(np.sum(np.ldexp(rads[:, col : col + n_parts], unit - shift)))
+            coef = mids[:, col] + 1j * mids[:, col + 1] if cplx else mids[:, col]
+            radius = float(np.sum(rads[:, col : col + n_parts]))
             scale = float(np.max(np.abs(coef)))
-            if not np.isfinite(radius) or radius > 0.5e-17 * scale:
-                if scale > 0 or radius > 0:
+            if not np.isfinite(radius) or radius > 0.5e-17 * max(scale, 1e-300):
+                if scale > 0 or radius > 1e-300:
                     return None, radius / max(scale, 1e-300)
-            back = shift + exps[col] - unit  # from the unit to the true scale
-            with np.errstate(over="ignore", under="ignore"):
-                out[:, k] = np.ldexp(coef.real, back) + (
-                    1j * np.ldexp(coef.imag, back) if cplx else 0.0
-                )
-            if not np.all(np.isfinite(out[:, k])):
-                raise InsufficientPrecision("a Chebyshev coefficient exceeds float64")
+            out[:, k] = coef
             col += n_parts
         return out, None
-
-
-def _exact(v) -> tuple[int, int]:
-    """``(mantissa, exponent)`` of an exact ``arb`` (a midpoint or a radius), ``v = a 2^e``."""
-    a, e = v.man_exp()
-    return int(a), int(e)
-
-
-def _scaled(me: tuple[int, int], exp: int) -> float:
-    """``a 2^(e + exp)`` correctly rounded to float64 (``inf`` beyond its range): ``|a|`` is
-    cut to 60 bits with a sticky last bit for what was cut off, which ``float`` then rounds
-    to nearest like the exact value."""
-    a, e = me
-    mag = abs(a)
-    excess = max(mag.bit_length() - 60, 0)
-    head = mag >> excess
-    if excess and mag & ((1 << excess) - 1):
-        head |= 1
-    sign = -1.0 if a < 0 else 1.0
-    try:
-        return sign * math.ldexp(float(head), excess + e + exp)
-    except OverflowError:
-        return sign * math.inf
 
 
 def _falling(n: int, i: int) -> int:
@@ -390,13 +328,11 @@ def _falling(n: int, i: int) -> int:
 
 
 @lru_cache(maxsize=8)
-def _monomial_to_chebyshev_float(m: int) -> np.ndarray:
-    """The true matrix of :func:`_monomial_to_chebyshev` (``4^-(m-1)`` times it) in float64
-    (nonnegative; each entry within ``2^-52`` of itself), read-only."""
-    mat = _monomial_to_chebyshev(m)
-    out = np.array([_scaled((int(v), 0), -2 * (m - 1)) for v in mat.entries()]).reshape(m, m)
-    out.setflags(write=False)
-    return out
+def _monomial_to_chebyshev_arb(m: int):
+    """:func:`_monomial_to_chebyshev` as an ``arb_mat`` (exact: integers)."""
+    import flint
+
+    return flint.arb_mat(_monomial_to_chebyshev(m))
 
 
 @lru_cache(maxsize=8)
