@@ -301,9 +301,10 @@ _DIRECT_WORK_MODAL = 1500
 #: the phase the fastest part sweeps over the plan (``rate T``, radians) exceeds this: the
 #: re-expansion is then verified exactly from its coefficients
 #: (:func:`hubbeam.simulate.simulate_piecewise`), where the direct evaluation would be
-#: sampled at about 3 points per radian. Measured break-even, plan including verification:
-#: 0.75e5 to 1.5e5 (unit beam N = 5, lab arm N = 3, T = 1 and 2).
-_DIRECT_SWEEP_WORK = 2e5
+#: sampled at about 3 points per radian. Measured, plan including verification, on the
+#: unit beam and the lab arm (T = 1 and 2, N = 3-10): 1e6 is faster than 2e5 in all six
+#: cases between them (by 0.3-0.8 ms of 2-5 ms) and the same elsewhere.
+_DIRECT_SWEEP_WORK = 1e6
 
 
 def _pays(degree: int, n_modes: int, sweep: float = 0.0) -> bool:
