@@ -722,6 +722,8 @@ def test_simulate_piecewise_bad_input():
         sim_module.simulate_piecewise(
             model, dataclasses.replace(pieces, coef=pieces.coef * (1 + 1j)), x0
         )
+    with pytest.raises(ValueError, match=r"control\.mid must be real"):
+        sim_module.simulate_piecewise(model, dataclasses.replace(pieces, mid=pieces.mid + 0j), x0)
     # panels that are not equal and centred: refused, not integrated as if they were
     uneven = pieces.edges.copy()
     uneven[2] += 0.3 * pieces.half[0]

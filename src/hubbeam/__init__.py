@@ -60,6 +60,7 @@ _EXPORTS: dict[str, str] = {
     "simulate": "simulate",
     "free_response": "simulate",
     "simulate_piecewise": "simulate",
+    "piecewise_obstacle": "simulate",
     "Spillover": "spillover",
     "spillover": "spillover",
     "sensitivity": "sensitivity",

@@ -418,7 +418,7 @@ def _modal_panels(series, column: int, t0: float, t1: float, degree: int):
     return edges, mid, half, coef
 
 
-#: Degrees tried for the non-oscillating parts on each panel of ``t`` (:func:`_panel_parts`);
+#: Degrees tried for the non-oscillating parts on each panel of ``t`` (:func:`_smooth_values`);
 #: beyond, the parts are evaluated at every point (:func:`_modal_values`).
 _PANEL_PARTS_DEGREES = (7, 11, 15)
 

@@ -567,7 +567,9 @@ def _moments(wd: np.ndarray, decay, h: float, m: int, n: int):
 
 
 def _check_pieces(control: object):
-    """``(edges, mid, half, coef)`` of a piecewise Chebyshev control, checked."""
+    """``(edges, mid, half, coef, geometry)`` of a piecewise Chebyshev control, its arrays
+    checked (real, finite, shapes, one positive half width); the geometry (:class:`_Geometry`)
+    is what :func:`_obstacle` judges."""
     try:
         raw = [control.edges, control.mid, control.half, control.coef]  # type: ignore[attr-defined]
     except AttributeError:

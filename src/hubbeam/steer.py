@@ -543,10 +543,13 @@ def _verify_panels(model: HubBeam, series: ModalSeries, span: float) -> int:
 
 
 def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early: bool = False):
-    """Simulate the plan with two rules on disjoint nodes; ``(error, simulator_error, noise)``.
+    """Simulate the plan; ``(error, simulator_error, noise, method)``.
 
-    The independent simulator (:func:`hubbeam.simulate.simulate`, which shares no code with
-    the flat-output formulas) integrates the control with a 48-node Gauss-Legendre rule on
+    A control that is a re-expansion on equal panels is integrated exactly from its
+    coefficients (:func:`_verify_exact`, ``method = "exact"``) where that applies.
+    Otherwise (``method = "quadrature"``) the independent simulator
+    (:func:`hubbeam.simulate.simulate`, which shares no code with the flat-output formulas)
+    integrates the control with a 48-node Gauss-Legendre rule on
     panels that resolve the integrand (:func:`_verify_panels`) and, on the same panels, with
     its embedded 36-node rule: no node in common. ``error`` is the distance of the 48-node
     ``x(t1)`` to ``x1``; ``simulator_error`` is the distance between the two terminal states
@@ -557,7 +560,7 @@ def _verify(model, series: ModalSeries, x0, x1, t0, t1, tolerance: float, early:
 
     ``early``: when another precision would follow, a plan that misses ``x1`` by more than
     ``10 tolerance`` is refused at once (a refusal costs at most a slower plan, never a
-    wrong one): ``(error, 0, 0)``. For a large simulation the fine rule then runs alone
+    wrong one): ``(error, 0, 0, method)``. For a large simulation the fine rule then runs alone
     first and the coarse one (the same 36-node rule on the same panels) only after it, so
     that a refusal costs 48 nodes a panel instead of 84.
     """
