@@ -403,3 +403,16 @@ def test_problem_without_the_models_damping_is_refused():
         Optimal(degree=40).prepare(arm, undamped)
     with pytest.raises(ValueError, match="zeta"):
         least_scaled_peak(Optimal(max_acceleration=1.0, degree=40), arm, undamped)
+
+
+def test_a_numerical_failure_without_limits_says_so():
+    """Slow modes over a short time (w = 0.5, 1 rad/s, T = 1 s: the reference member peaks at
+    1.3e6) leave the least-peak program so badly scaled that the solver calls it infeasible
+    with no limit set: the error says that, not an empty list of limits; a longer plan forms."""
+    model = HubBeam.from_modal([0.5, 1.0], [-1.0, 1.0])
+    fam = Optimal(objective="peak", smooth=0, degree=30)
+    with pytest.raises(InfeasibleError, match="failed numerically with no limit set") as err:
+        rest_to_rest(model, 1.0, 1.0, trajectory=fam)
+    assert err.value.limits == ()
+    m = rest_to_rest(model, 1.0, 2.0, trajectory=fam)
+    assert m.verification.passed

@@ -1450,6 +1450,15 @@ def _diagnose(opt, maps, limits, cap, T) -> InfeasibleError:
             ("max_residual_energy",),
             {} if value is None else {"max_residual_energy": value},
         )
+    if not limits and cap is None:  # nothing to be infeasible against: the solver failed
+        return InfeasibleError(
+            f"the convex program for a plan of {T:g} s failed numerically with no limit set "
+            "(the solver reported it infeasible); the reference member is badly scaled for "
+            "these modes and duration: try a longer duration, another objective, or the "
+            "default trajectory",
+            (),
+            {},
+        )
     binding, least = [], {}
     for name, bound in limits.items():
         if _solve(opt, maps, {name: bound}, "peak", cap) is None:
