@@ -405,14 +405,30 @@ def test_problem_without_the_models_damping_is_refused():
         least_scaled_peak(Optimal(max_acceleration=1.0, degree=40), arm, undamped)
 
 
-def test_a_numerical_failure_without_limits_says_so():
-    """Slow modes over a short time (w = 0.5, 1 rad/s, T = 1 s: the reference member peaks at
-    1.3e6) leave the least-peak program so badly scaled that the solver calls it infeasible
-    with no limit set: the error says that, not an empty list of limits; a longer plan forms."""
+def test_slow_modes_in_a_short_time_plan_at_least_peak():
+    """Slow modes over a short time (w = 0.5, 1 rad/s, T = 1 s): the reference member peaks at
+    1.3e6, far above amp / T^2 = 1. The program's unit of acceleration is the reference's rms
+    there, so the least-peak program solves (with amp / T^2 as its unit the solver called it
+    infeasible with no limit set) and lowers the peak; the plan steers exactly."""
+    model = HubBeam.from_modal([0.5, 1.0], [-1.0, 1.0])
+    fam = Optimal(objective="peak", smooth=0, degree=30)
+    ref = rest_to_rest(model, 1.0, 1.0)
+    x0, x1 = rest(model, 1.0)
+    for T in (1.0, 1.5):
+        m = rest_to_rest(model, 1.0, T, trajectory=fam)
+        assert np.linalg.norm(sim_final(model, m, x0) - x1) <= 1e-8
+        paper = ref if T == 1.0 else rest_to_rest(model, 1.0, T)
+        assert m.peak_control <= 0.5 * paper.peak_control
+
+
+def test_a_numerical_failure_without_limits_says_so(monkeypatch):
+    """A program the solver cannot solve with no limit set: the error says that, not an
+    empty list of limits."""
+    import hubbeam.optimal as optimal
+
+    monkeypatch.setattr(optimal, "_solve_program", lambda *args, **kwargs: None)
     model = HubBeam.from_modal([0.5, 1.0], [-1.0, 1.0])
     fam = Optimal(objective="peak", smooth=0, degree=30)
     with pytest.raises(InfeasibleError, match="failed numerically with no limit set") as err:
-        rest_to_rest(model, 1.0, 1.0, trajectory=fam)
+        rest_to_rest(model, 1.0, 2.0, trajectory=fam)
     assert err.value.limits == ()
-    m = rest_to_rest(model, 1.0, 2.0, trajectory=fam)
-    assert m.verification.passed

@@ -880,6 +880,11 @@ def _build_maps(opt: Optimal, model: HubBeam, problem: Problem, grid_factor: int
         q_nodes = problem.t0 + 0.5 * T * (g + 1.0)
         q_weights = 0.5 * T * w
         v_q = _eval_polys(rigid_v, modal_v, e, problem, q_nodes)
+    # the reference member's rms is the program's unit of acceleration when it is larger
+    # (slow modes in a short time: then the reference, and every plan, is far above
+    # amp / T^2, and a unit of amp / T^2 leaves the solver's data badly scaled)
+    rms_ref = math.sqrt(float(np.sum(q_weights * v_q[:, 0] ** 2)) / T)
+    v_scale = max(v_scale, rms_ref)
     scales = {
         "acceleration": v_scale,
         "torque": v_scale * (truth.rigid_inertia or 1.0) if "torque" in need else 1.0,
