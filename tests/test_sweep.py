@@ -253,6 +253,49 @@ def test_rerun_resumes_and_other_outputs_are_refused(tmp_path):
     assert (foreign / "notes.txt").read_text() == "keep"
 
 
+def test_force_from_the_sweeps_own_study_file_keeps_it(tmp_path):
+    """Rerunning with --force from the study.toml inside the sweep directory: the study is
+    read before anything is replaced, so the copy still holds it (it used to be emptied)."""
+    path = _study(tmp_path, samples=2)
+    out = tmp_path / "o"
+    hubbeam.sweep(path, out, workers=1, plot=False)
+    text = (out / "study.toml").read_text()
+    assert text == path.read_text()
+    again = hubbeam.sweep(out / "study.toml", out, workers=1, plot=False, force=True)
+    assert (out / "study.toml").read_text() == text
+    assert len(again.frame()) == 4
+
+
+@pytest.mark.parametrize(
+    "where",
+    ["batches/my_analysis.ipynb", "residual_my_figure.png", "plans/mine/keep.txt", "notes.txt"],
+)
+def test_force_refuses_a_sweep_directory_holding_user_files(tmp_path, where):
+    """--force replaces only files a sweep writes, by exact name, inside plans/ and
+    batches/ too: a user's file anywhere in the directory is refused and kept."""
+    path = _study(tmp_path, samples=2)
+    out = tmp_path / "o"
+    hubbeam.sweep(path, out, workers=1, plot=False)
+    mine = out / where
+    mine.parent.mkdir(parents=True, exist_ok=True)
+    mine.write_text("keep")
+    with pytest.raises(OutputExistsError, match=where.split("/")[0]):
+        hubbeam.sweep(path, out, workers=1, plot=False, force=True)
+    assert mine.read_text() == "keep"
+    assert (out / "samples.parquet").exists()  # nothing of the sweep was removed either
+
+
+def test_force_replaces_a_sweep_with_the_temporaries_of_a_killed_run(tmp_path):
+    path = _study(tmp_path, samples=2)
+    out = tmp_path / "o"
+    hubbeam.sweep(path, out, workers=1, plot=False)
+    (out / "batches" / ".case-0000-batch-000001.tmp-0123abcd.parquet").write_text("x")
+    (out / ".summary.tmp-89abcdef.json").write_text("x")
+    again = hubbeam.sweep(path, out, workers=1, plot=False, force=True)
+    assert len(again.frame()) == 4
+    assert not list(out.glob(".*tmp*")) and not list((out / "batches").glob(".*"))
+
+
 def test_read_of_an_unfinished_sweep(tmp_path):
     path = _study(tmp_path, samples=4)
     out = tmp_path / "o"

@@ -62,6 +62,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import shutil
 import sys
 import time
@@ -75,6 +76,7 @@ import numpy as np
 from .io import jsonable
 from .study import (
     FLAT_FAMILIES,
+    PARAMETERS,
     Study,
     StudyError,
     load_study,
@@ -596,13 +598,50 @@ def default_batch_size(samples: int, workers: int) -> int:
 # -- output directory ---------------------------------------------------------------------------
 
 _OWN_FILES = ("study.toml", "sweep.json", "plans.json", "samples.parquet", "summary.json")
-_OWN_DIRS = ("plans", "batches")
+_OWN_FIGURES = (
+    "cdf_residual_tip.png",
+    "cdf_peak_torque.png",
+    *(f"residual_tip_vs_{p}.png" for p in PARAMETERS),
+)
+#: What a sweep writes inside its two subdirectories (plans, and batches as they finish),
+#: with the temporary names of :func:`hubbeam.io.atomic_path` that a killed run leaves.
+_TEMP = r"\.tmp-[0-9a-f]{8}"
+_OWN_ENTRIES = {
+    "plans": re.compile(rf"case-\d{{4}}\.pickle|\.case-\d{{4}}{_TEMP}\.pickle"),
+    "batches": re.compile(
+        rf"case-\d{{4}}-batch-\d{{6}}\.parquet|\.case-\d{{4}}-batch-\d{{6}}{_TEMP}\.parquet"
+    ),
+}
 
 
-def _is_ours(name: str) -> bool:
-    if name in _OWN_FILES or name in _OWN_DIRS:
+def _own_name(name: str) -> bool:
+    """One of the sweep's files at the top of its directory, or a temporary of one."""
+    if name in _OWN_FILES or name in _OWN_FIGURES:
         return True
-    return name.endswith(".png") and (name.startswith("cdf_") or name.startswith("residual_"))
+    match = re.fullmatch(rf"\.(.+){_TEMP}(\.[a-z]+)", name)
+    return match is not None and match.group(1) + match.group(2) in _OWN_FILES + _OWN_FIGURES
+
+
+def _foreign(out: Path, entries: list[str]) -> list[str]:
+    """The entries of ``out`` a sweep does not write, by exact name (subdirectories
+    included: ``plans/`` and ``batches/`` may hold only the sweep's own files). A symlink
+    is never the sweep's."""
+    foreign = []
+    for name in entries:
+        path = out / name
+        if path.is_symlink():
+            foreign.append(name)
+        elif name in _OWN_ENTRIES:
+            if not path.is_dir():
+                foreign.append(name)
+                continue
+            pattern = _OWN_ENTRIES[name]
+            for inner in sorted(path.iterdir()):
+                if inner.is_symlink() or not inner.is_file() or not pattern.fullmatch(inner.name):
+                    foreign.append(f"{name}/{inner.name}")
+        elif not _own_name(name) or not path.is_file():
+            foreign.append(name)
+    return foreign
 
 
 def _read_manifest(directory: Path) -> dict | None:
@@ -618,6 +657,10 @@ def _prepare(out: Path, study: Study, force: bool, batch_size: int, shuffle: int
     from .io import OutputExistsError, atomic_write_text
 
     fingerprint = study.fingerprint()
+    try:  # before anything in out is replaced: the study may be read from there
+        text = study.path.read_text(encoding="utf-8")
+    except OSError:  # pragma: no cover - a Study built in memory
+        text = ""
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise OutputExistsError(f"{out} exists and is not a directory")
     if out.exists():
@@ -632,12 +675,12 @@ def _prepare(out: Path, study: Study, force: bool, batch_size: int, shuffle: int
                 "--out DIR to write elsewhere"
             )
         if entries:
-            foreign = [n for n in entries if not _is_ours(n)]
+            foreign = _foreign(out, entries)
             if manifest is None or foreign:
                 shown = ", ".join(foreign[:10]) or "no sweep.json"
                 raise OutputExistsError(
                     f"{out} is not (only) a hubbeam sweep ({shown}); --force replaces only "
-                    "those: choose another --out"
+                    "what a sweep wrote: move those files away or choose another --out"
                 )
             if Path.cwd().resolve().is_relative_to(out.resolve()):
                 raise OutputExistsError(f"{out} is the current directory or contains it")
@@ -663,10 +706,6 @@ def _prepare(out: Path, study: Study, force: bool, batch_size: int, shuffle: int
             for i, s in enumerate(study.plans)
         ],
     }
-    try:
-        text = study.path.read_text(encoding="utf-8")
-    except OSError:  # pragma: no cover - a Study built in memory
-        text = ""
     atomic_write_text(out / "study.toml", text)
     atomic_write_text(out / "sweep.json", json.dumps(jsonable(manifest), indent=2) + "\n")
     return manifest
