@@ -21,7 +21,7 @@ from hubbeam import cli
 from hubbeam.beam import lab_arm
 from hubbeam.beamfile import example_path, load_beam
 from hubbeam.errors import PrecisionError
-from hubbeam.io import read_maneuver, read_trajectory
+from hubbeam.io import check_output_directory, read_maneuver, read_trajectory
 from hubbeam.model import HubBeam
 from hubbeam.optimal import Optimal
 from hubbeam.simulate import simulate
@@ -107,7 +107,7 @@ def test_slew_succeeds_quietly(slew):
         assert words in text
     assert len(text.splitlines()) <= 13
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["maneuver.json", "trajectory.csv", "beam.toml", *PNGS]
+        ["maneuver.json", "trajectory.csv", "beam.toml", "checksums.sha256", *PNGS]
     )
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no temp dirs
 
@@ -679,9 +679,11 @@ def test_two_concurrent_runs_into_one_out(tmp_path):
             "maneuver.json",
             "trajectory.csv",
             "beam.toml",
+            "checksums.sha256",
             *doc["files"]["figures"].values(),
         }
         assert {p.name for p in (tmp_path / "o").iterdir()} == listed
+        check_output_directory(tmp_path / "o", force=True)  # every file as its run wrote it
         n = doc["modal"]["n_modes"]
         assert len(read_trajectory(tmp_path / "o" / "trajectory.csv").q) == n  # one run's files
 

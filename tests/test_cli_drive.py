@@ -124,6 +124,10 @@ def test_track_writes_report_and_figures(tmp_path, capsys):
     for name in ("tip_error.png", "tip_deflection.png"):
         assert (out / name).stat().st_size > 1000
     assert call(*args) == 2  # the directory exists
+    assert call(*args, "--force") == 0  # its own earlier output is replaced (it was refused)
+    (out / "tip_error.png").write_bytes(b"my annotated figure")
+    assert call(*args, "--force") == 2  # not once the user changed a file in it
+    assert (out / "tip_error.png").read_bytes() == b"my annotated figure"
 
 
 def test_track_on_the_nonlinear_truth(tmp_path, capsys):

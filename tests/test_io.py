@@ -11,6 +11,7 @@ import json
 import math
 import os
 import re
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
@@ -170,7 +171,42 @@ def test_output_directory_existing_needs_force(tmp_path):
     assert (out / "trajectory.csv").exists()
     with output_directory(out, force=True) as tmp:
         (tmp / "new").write_text("2")
-    assert sorted(p.name for p in out.iterdir()) == ["new"]
+    assert sorted(p.name for p in out.iterdir()) == ["checksums.sha256", "new"]
+    assert leftovers(tmp_path) == []
+
+
+def test_force_refuses_an_output_the_user_edited(tmp_path):
+    """An output lists its files with their SHA-256 (checksums.sha256): --force replaces it
+    while they are as written (a listed file removed is no loss), never once the user
+    edited one, added one or changed the list itself."""
+    out = tmp_path / "out"
+
+    def write():
+        with output_directory(out, force=True) as tmp:
+            (tmp / "trajectory.csv").write_text("t\n0\n")
+            (tmp / "maneuver.json").write_text("{}")
+
+    write()
+    lines = (out / "checksums.sha256").read_text().splitlines()
+    assert [ln.split("  ")[1] for ln in lines] == ["maneuver.json", "trajectory.csv"]
+    write()  # unmodified: replaced
+    (out / "maneuver.json").unlink()
+    write()  # a listed file removed: replaced
+    edits = {
+        "trajectory.csv": lambda: (out / "trajectory.csv").write_text("t\n0\nmy edits\n"),
+        "notes.txt": lambda: (out / "notes.txt").write_text("mine"),
+        "checksums.sha256": lambda: (out / "checksums.sha256").write_text("not a list\n"),
+    }
+    for name, edit in edits.items():
+        write()
+        edit()
+        before = _snapshot(out)
+        with pytest.raises(OutputExistsError, match="unmodified"):
+            check_output_directory(out, force=True)
+        with pytest.raises(OutputExistsError), output_directory(out, force=True):
+            pytest.fail(f"{name}: entered")  # pragma: no cover
+        assert _snapshot(out) == before, name
+        shutil.rmtree(out)
     assert leftovers(tmp_path) == []
 
 
@@ -665,6 +701,9 @@ def _leaves(obj, path=()):
 #: verification's diagnostics) or that are the user's own words (inputs other than those
 #: that repeat a field of the record).
 _UNCHECKED = {"results", "files", "units", "inputs"}
+#: The hub friction enters the torque only (the results block), so no redundant field of
+#: the record carries it; the payload and the damping are checked through the modal block.
+_UNCHECKED_BEAM = {"hub_friction"}
 _UNCHECKED_VERIFICATION = {"absolute_error", "scale", "simulator_error", "attempts"}
 
 
@@ -679,6 +718,7 @@ def test_every_checked_number_of_a_record_is_tamper_evident(tmp_path, real_recor
         if path[0] not in _UNCHECKED
         and not (path[0] == "verification" and path[1] in _UNCHECKED_VERIFICATION)
         and path != ("verification", "terminal_error")  # a smaller error is no contradiction
+        and not (path[0] == "beam" and path[1] in _UNCHECKED_BEAM)
     ]
     assert len(leaves) > 40
     for path, value in leaves:
@@ -693,6 +733,51 @@ def test_every_checked_number_of_a_record_is_tamper_evident(tmp_path, real_recor
         assert re.search(
             r": (schema_version |(maneuver|modal|beam|verification|inputs)\.)", message
         ), message
+
+
+def test_a_record_keeps_payload_damping_and_friction(tmp_path):
+    """The beam block carries tip_mass, tip_inertia, damping and hub_friction: reading the
+    record gives the same beam and the same plan (they were dropped, so a damped arm was
+    replanned and exported undamped, and a payload record was refused on reading)."""
+    from hubbeam import cli
+    from hubbeam.beam import Beam
+    from hubbeam.model import HubBeam
+    from hubbeam.steer import rest_to_rest
+
+    spec = (
+        "length = 1.0\nEI = 18.4\nrho = 0.54\noffset = 0.04\nhub_inertia = 0.1\n"
+        "tip_mass = 0.1\ntip_inertia = 0.002\ndamping = 0.05\n"
+        "hub_friction = [0.01, 0.0]\n"
+    )
+    (tmp_path / "arm.toml").write_text(spec)
+    out = tmp_path / "o"
+    args = ["slew", "--beam", str(tmp_path / "arm.toml"), "--modes", "2", "--robust", "0"]
+    assert cli.main([*args, "--trajectory", "paper", "--out", str(out)]) == 0
+    rec = read_maneuver(out)
+    beam = Beam(
+        length=1.0,
+        EI=18.4,
+        rho=0.54,
+        offset=0.04,
+        hub_inertia=0.1,
+        tip_mass=0.1,
+        tip_inertia=0.002,
+        damping=0.05,
+        hub_friction=(0.01, 0.0),
+    )
+    assert rec.beam == beam
+    assert np.array_equal(rec.model.zeta, [0.05, 0.05])
+    assert rec.document["modal"]["zeta"] == [0.05, 0.05]
+    direct = rest_to_rest(HubBeam(beam, 2), rec.x1[0], rec.t1 - rec.t0, t0=rec.t0)
+    again = rec.replan()
+    t = np.linspace(rec.t0, rec.t1, 101)
+    assert np.max(np.abs(again.control(t) - direct.control(t))) <= 1e-12 * direct.peak_control
+    # a record whose damping was edited contradicts its modal block
+    doc = json.loads((out / "maneuver.json").read_text())
+    doc["beam"]["damping"] = 0.06
+    (tmp_path / "edited.json").write_text(json.dumps(doc))
+    with pytest.raises(InputFileError, match=r"modal\.zeta"):
+        read_maneuver(tmp_path / "edited.json")
 
 
 def test_replan_never_falls_back_to_the_default_family(tmp_path, real_records):

@@ -32,6 +32,7 @@ from .beam import Beam
 from .model import HubBeam
 
 __all__ = [
+    "CHECKSUMS",
     "SCHEMA",
     "SCHEMA_VERSION",
     "InputFileError",
@@ -51,6 +52,7 @@ __all__ = [
     "sample_count",
     "sample_maneuver",
     "trajectory_columns",
+    "write_checksums",
     "write_json",
     "write_trajectory",
 ]
@@ -148,8 +150,9 @@ def output_directory(path: str | Path, *, force: bool = False) -> Iterator[Path]
     Yields
     ------
     Path
-        The temporary directory to write into. When the block ends without an exception it
-        becomes ``path``; otherwise it is removed.
+        The temporary directory to write into (regular files only). When the block ends
+        without an exception, :data:`CHECKSUMS` is written into it (:func:`write_checksums`)
+        and it becomes ``path``; otherwise it is removed.
 
     Raises
     ------
@@ -164,6 +167,7 @@ def output_directory(path: str | Path, *, force: bool = False) -> Iterator[Path]
     tmp.mkdir()
     try:
         yield tmp
+        write_checksums(tmp)
         check_output_directory(target, force)
         with _signals_deferred():  # the swap and the removal of the old output, whole
             old = None
@@ -243,17 +247,87 @@ def _process_alive(pid: int) -> bool:
     return True
 
 
+#: The file of every output directory that lists its other files with their SHA-256, in the
+#: format of ``sha256sum`` (``sha256sum -c checksums.sha256`` checks it): ``--force``
+#: replaces an earlier output only while it holds exactly those files, unmodified.
+CHECKSUMS = "checksums.sha256"
+_CHECKSUM_LINE = re.compile(r"([0-9a-f]{64})  (.+)")
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def write_checksums(directory: str | Path) -> Path:
+    """Write :data:`CHECKSUMS` into ``directory``: the SHA-256 of each of its files.
+
+    Raises
+    ------
+    ValueError
+        If the directory holds anything but regular files (an output never does).
+    """
+    d = Path(directory)
+    lines = []
+    for entry in sorted(d.iterdir()):
+        if entry.name == CHECKSUMS:
+            continue
+        if entry.is_symlink() or not entry.is_file() or "\n" in entry.name:
+            raise ValueError(f"{entry} is not a plain regular file: an output holds only those")
+        lines.append(f"{_sha256(entry)}  {entry.name}\n")
+    path = d / CHECKSUMS
+    atomic_write_text(path, "".join(lines))
+    return path
+
+
+def _not_as_written(target: Path, entries: list[str]) -> list[str]:
+    """The entries of ``target`` that are not files its :data:`CHECKSUMS` lists, as listed:
+    not in the list, modified, or not regular files (a malformed list makes every entry
+    foreign). A listed file that is gone is no loss and not reported."""
+    listed: dict[str, str] = {}
+    path = target / CHECKSUMS
+    try:
+        if path.is_symlink() or not path.is_file() or path.stat().st_size > MAX_JSON_BYTES:
+            return list(entries)
+        for line in path.read_text(encoding="utf-8").splitlines():
+            match = _CHECKSUM_LINE.fullmatch(line)
+            if match is None or not _plain_name(match.group(2)):
+                return list(entries)
+            listed[match.group(2)] = match.group(1)
+    except (OSError, UnicodeDecodeError):
+        return list(entries)
+    bad = []
+    for name in entries:
+        entry = target / name
+        if name == CHECKSUMS:
+            continue
+        if name not in listed or entry.is_symlink() or not entry.is_file():
+            bad.append(name)
+        elif _sha256(entry) != listed[name]:
+            bad.append(f"{name} (modified)")
+    return bad  # a listed file the user removed is no loss: it may be replaced
+
+
 def check_output_directory(path: str | Path, force: bool = False) -> None:
     """Raise :class:`OutputExistsError` unless ``path`` may be written as an output directory.
 
     It may if it does not exist, or, with ``force``, if it is an empty directory or provably
-    an earlier hubbeam output: a real directory (not a symbolic link) whose ``maneuver.json``
-    is a valid record of this schema, and which holds nothing but that record and the
-    regular files the record lists (:func:`listed_output_files`). Anything else (a user's
-    file beside a ``maneuver.json``, a ``maneuver.json`` that is not JSON or belongs to
-    another program, a subdirectory, a link) is refused, naming the foreign entries. Even
-    with ``force``, a directory holding the current directory is never replaced: a mistyped
-    ``--out . --force`` must not delete anything.
+    an earlier hubbeam output as hubbeam wrote it: a real directory (not a symbolic link)
+    holding exactly the regular files its :data:`CHECKSUMS` lists, each with the SHA-256
+    listed there (:func:`output_directory` writes it), so that a file the user edited,
+    added or removed makes it refuse. An output written before checksums were kept is
+    recognized by its ``maneuver.json``: a valid record of this schema, beside nothing but
+    the regular files the record lists (:func:`listed_output_files`; edits inside those
+    files cannot be seen there). Anything else (a user's file beside a ``maneuver.json``, a
+    ``maneuver.json`` that is not JSON or belongs to another program, a subdirectory, a
+    link) is refused, naming the foreign entries. Even with ``force``, a directory holding
+    the current directory is never replaced: a mistyped ``--out . --force`` must not delete
+    anything.
     """
     target = Path(path)
     if not target.exists() and not target.is_symlink():
@@ -275,6 +349,16 @@ def check_output_directory(path: str | Path, force: bool = False) -> None:
         )
     entries = sorted(p.name for p in target.iterdir())
     if not entries:
+        return
+    if CHECKSUMS in entries:
+        changed = _not_as_written(target, entries)
+        if changed:
+            shown = ", ".join(changed[:10]) + (", ..." if len(changed) > 10 else "")
+            raise OutputExistsError(
+                f"{target} is not the hubbeam output its {CHECKSUMS} lists ({shown}); "
+                "--force replaces only an unmodified earlier output: move your files or "
+                "choose another --out"
+            )
         return
     allowed = listed_output_files(target)
     if allowed is None:
@@ -511,6 +595,10 @@ def _beam_document(beam: Beam) -> dict[str, Any]:
         "rho": beam.rho,
         "offset": beam.offset,
         "hub_inertia": beam.hub_inertia,
+        "tip_mass": beam.tip_mass,
+        "tip_inertia": beam.tip_inertia,
+        "damping": list(beam.damping) if isinstance(beam.damping, tuple) else beam.damping,
+        "hub_friction": list(beam.hub_friction),
         "mass": beam.mass,
         "total_inertia": beam.total_inertia,
         "wave_speed": beam.wave_speed,
@@ -527,8 +615,15 @@ def _modal_document(model: HubBeam) -> dict[str, Any]:
         "coupling": _floats(m.coupling),
         "tip": _floats(m.tip),
         "root_curvature": _floats(m.root_curvature),
+        "zeta": _floats(_zeta(model)),
         "rigid_inertia": model.rigid_inertia,
     }
+
+
+def _zeta(model: HubBeam) -> np.ndarray:
+    """The modal damping ratios of ``model`` (zeros for an undamped one)."""
+    zeta = getattr(model, "zeta", None)
+    return np.zeros(model.n_modes) if zeta is None else np.asarray(zeta, dtype=float)
 
 
 def spillover_truth_modes(n_modes: int) -> int:
@@ -1003,6 +1098,22 @@ def _record_beam(p: Path, doc: Mapping[str, Any]) -> Beam:
         except ValueError as exc:
             raise InputFileError(f"{p}: {exc}") from None
         values[key] = value
+    # payload, damping and friction (records of earlier versions have none: zero)
+    for key in ("tip_mass", "tip_inertia"):
+        if key in b:
+            try:
+                values[key] = val.nonnegative_float(f"beam.{key}", b[key])
+            except ValueError as exc:
+                raise InputFileError(f"{p}: {exc}") from None
+    for key in ("damping", "hub_friction"):
+        if key in b:
+            value = b[key]
+            if isinstance(value, list):
+                _json_numbers(p, value, f"beam.{key}")
+                value = tuple(value)
+            elif isinstance(value, bool) or not isinstance(value, int | float):
+                raise InputFileError(f"{p}: beam.{key} must be a number or a list of numbers")
+            values[key] = value
     try:
         beam = Beam(**values)
     except ValueError as exc:
@@ -1111,6 +1222,7 @@ _MODAL_LISTS = {
     "coupling": lambda m: m.modes.coupling,
     "tip": lambda m: m.modes.tip,
     "root_curvature": lambda m: m.modes.root_curvature,
+    "zeta": _zeta,
 }
 
 
@@ -1129,9 +1241,10 @@ def _check_consistency(
     and ``maneuver.t0``/``t1`` (what :meth:`ManeuverRecord.replan` uses). Checked against
     them, within :data:`_RECORD_RTOL`: the derived beam fields (done in
     :func:`_record_beam`); ``modal.omega`` and ``coupling`` (required) and ``roots``,
-    ``frequency_hz``, ``tip``, ``root_curvature``, ``rigid_inertia`` (if present), all
-    recomputed from the beam; ``start``/``end`` (``theta``, ``theta_deg``, ``rate`` [rad,
-    deg, rad/s], ``q = xi/omega``, ``qdot = eta``) against ``x0``/``x1``; ``t1 > t0`` and
+    ``frequency_hz``, ``tip``, ``root_curvature``, ``zeta``, ``rigid_inertia`` (if
+    present), all recomputed from the beam (payload and damping included);
+    ``start``/``end`` (``theta``, ``theta_deg``, ``rate`` [rad, deg, rad/s],
+    ``q = xi/omega``, ``qdot = eta``) against ``x0``/``x1``; ``t1 > t0`` and
     ``duration = t1 - t0``; ``verification.rtol`` in (0, 1) and
     ``0 <= terminal_error <= rtol``; and the ``inputs`` that repeat them (``modes``,
     ``rtol``, a slew's ``time``, a steer's ``t0``/``t1``), where present. The ``inputs``
@@ -1140,7 +1253,10 @@ def _check_consistency(
     """
     n = model.n_modes
     modal = _field(p, doc, "modal")
-    beam_src = "the beam block (beam.length, EI, rho, offset, hub_inertia)"
+    beam_src = (
+        "the beam block (beam.length, EI, rho, offset, hub_inertia, tip_mass, tip_inertia, "
+        "damping)"
+    )
     for key, recompute in _MODAL_LISTS.items():
         if key in ("omega", "coupling") or key in modal:
             _agree(p, f"modal.{key}", _field(p, doc, f"modal.{key}"), recompute(model), beam_src)
