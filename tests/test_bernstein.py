@@ -506,3 +506,30 @@ def test_elevate_integer_coefficients():
     e = bz.elevate(c)
     for t in RATIONAL_POINTS:
         assert float(bern_exact(e, t)) == pytest.approx(float(bern_exact(c, t)), abs=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("coef", "domain", "word"),
+    [
+        ([], (0.0, 1.0), "coef"),
+        (3.0, (0.0, 1.0), "coef"),
+        ([1.0, np.nan], (0.0, 1.0), "coef"),
+        ([1.0, 1j], (0.0, 1.0), "coef"),
+        ([True, False], (0.0, 1.0), "coef"),
+        ("abc", (0.0, 1.0), "coef"),
+        ([1.0, 2.0], (0.0, 0.0), "domain"),
+        ([1.0, 2.0], (1.0, 0.0), "domain"),
+        ([1.0, 2.0], (0.0, np.inf), "domain"),
+        ([1.0, 2.0], (0.0, 1.0, 2.0), "domain"),
+        ([1.0, 2.0], (0.0, 5e-324), "domain"),
+    ],
+)
+def test_bernstein_class_refuses_bad_coef_and_domain(coef, domain, word):
+    with pytest.raises(ValueError, match=word):
+        bz.Bernstein(coef, domain)
+
+
+def test_bernstein_class_normalizes_its_arguments():
+    p = bz.Bernstein([0, 1, 2], [0, 2])
+    assert p.domain == (0.0, 2.0) and p.coef.dtype == float
+    assert p(1.0) == pytest.approx(1.0)

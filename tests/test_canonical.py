@@ -426,3 +426,11 @@ def test_transform_refuses_to_flush_underflow_to_zero():
     form = brunovsky(model)
     with pytest.raises(Float64RangeError, match=r"underflows|overflows"):
         form.transform(np.ones(model.n_states))
+
+
+@pytest.mark.parametrize(
+    ("c0", "error"), [("x", TypeError), (math.nan, ValueError), (1j, TypeError)]
+)
+def test_bad_c0_is_named(c0, error):
+    with pytest.raises(error, match="c0"):
+        brunovsky(HubBeam(BEAM, 2), c0=c0)

@@ -183,3 +183,19 @@ def test_deprecated_precision_spelling_still_works():
     with pytest.warns(DeprecationWarning, match="'exact'"):
         ctrl = minimum_energy(model, x0, x1, 0.0, 1.0, precision="multiprecision")
     assert ctrl.precision.startswith("arb")
+
+
+def test_absurd_horizon_is_refused_before_lapack():
+    # t1 = 1e300 once reached LAPACK ("SVD did not converge", DLASCL noise on stderr)
+    model = HubBeam(lab_arm(), 3)
+    x0, x1 = np.zeros(8), np.r_[1.0, np.zeros(7)]
+    for t1 in (1e300, 1e20):
+        with pytest.raises(ValueError, match="t1 - t0"):
+            minimum_energy(model, x0, x1, 0.0, t1)
+    # a slow beam whose Van Loan exponential is not finite well inside the phase limit:
+    # "float64" says so, "auto" goes on to ball arithmetic
+    slow = HubBeam(Beam(length=100.0, EI=1.0, rho=1.0), 1)
+    y0, y1 = np.zeros(4), slow.state(theta=1.0)
+    with pytest.raises(ValueError, match="t1 - t0"):
+        minimum_energy(slow, y0, y1, 0.0, 1e13, precision="float64")
+    assert minimum_energy(slow, y0, y1, 0.0, 1e13).precision.startswith("arb")

@@ -272,3 +272,26 @@ def test_states_refuse_what_is_not_real(bad, what):
         model.state(q=[1e-3 + 1e-3j, 0j])
     with pytest.raises(ValueError, match="x1 must be real numbers, got a string"):
         model.check_state("123456", "x1")
+
+
+def test_outputs_refuse_non_finite_states():
+    # root_moment, tip_deflection and torque once returned NaN for NaN states
+    model = HubBeam(HEAVY, 4)
+    nan = np.full(model.n_states, np.nan)
+    for call in (
+        lambda: model.root_moment(nan),
+        lambda: model.tip_deflection(nan),
+        lambda: model.torque(0.0, nan),
+        lambda: model.root_moment(np.zeros(model.n_states) + 1j),
+    ):
+        with pytest.raises(ValueError, match="x"):
+            call()
+    x = np.zeros(model.n_states)
+    for call in (
+        lambda: model.root_moment(x, np.nan),
+        lambda: model.tip_deflection(x, np.inf),
+        lambda: model.torque(np.nan, x),
+    ):
+        with pytest.raises(ValueError, match="v"):
+            call()
+    assert model.root_moment(x) == 0.0

@@ -41,3 +41,26 @@ def test_bad_truth():
     plan = rest_to_rest(HubBeam(lab_arm(), 2), 0.1, 2.0)
     with pytest.raises(ValueError, match="truth"):
         nonlinear_steer(plan, "motor")
+
+
+@pytest.fixture(scope="module")
+def short_plan():
+    return rest_to_rest(HubBeam(lab_arm(), 3), 1.0, 2.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "word"),
+    [
+        ({"tol": 0}, "tol"),
+        ({"tol": -1}, "tol"),
+        ({"tol": float("nan")}, "tol"),
+        ({"tol": 1e-300}, "tol must be at least 1e-15"),
+        ({"tol": "a"}, "tol"),
+        ({"max_corrections": 0}, "max_corrections"),
+        ({"max_corrections": -1}, "max_corrections"),
+        ({"max_corrections": 1.5}, "max_corrections"),
+    ],
+)
+def test_bad_tol_and_max_corrections(short_plan, kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        nonlinear_steer(short_plan, **kwargs)

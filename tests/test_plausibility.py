@@ -66,3 +66,9 @@ def test_large_deflection_warns():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_deflection(0.05, 1.0)
+
+
+@pytest.mark.parametrize("bad", [None, "lab_arm", {"EI": 1.0, "rho": 1.0, "length": 1.0}])
+def test_check_beam_needs_a_beam(bad):
+    with pytest.raises(TypeError, match="beam"):
+        check_beam(bad)

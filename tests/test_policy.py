@@ -72,3 +72,23 @@ def test_exact_and_bits_mean_the_same_across_planners():
     assert brunovsky(model, precision="exact").precision == "exact"
     with pytest.raises(ValueError, match="float64"):
         brunovsky(model, precision="float64")
+
+
+@pytest.mark.parametrize(
+    ("args", "word"),
+    [
+        (("foo",), "mode"),
+        (("arb", 10), "mode"),
+        ((1,), "mode"),
+        (("bits", 10), "bits"),
+        (("bits", -1), "bits"),
+        (("bits", None), "bits"),
+        (("bits", True), "bits"),
+        (("bits", 2**21), "bits"),
+        (("auto", 256), "bits"),
+    ],
+)
+def test_precision_outside_the_vocabulary_is_refused(args, word):
+    # Precision('foo') once passed through steer as arb256
+    with pytest.raises(ValueError, match=word):
+        Precision(*args)

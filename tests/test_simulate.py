@@ -787,3 +787,30 @@ def test_simulate_piecewise_estimate_covers_sums_of_one_sign():
         ref = np.array([float(angle), float(rate), float(z.real), float(z.imag)])
     err = np.linalg.norm(sim.x_final - ref)
     assert err <= sim.error_estimate
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "name"),
+    [
+        ({"control": lambda t: t > 0.5}, ValueError, "control"),
+        ({"control": lambda t: np.full(t.shape, "1.0")}, ValueError, "control"),
+        ({"error_estimate": "yes"}, TypeError, "error_estimate"),
+        ({"error_estimate": 1}, TypeError, "error_estimate"),
+        ({"breakpoints": [[0.2, 0.4], [0.6, 0.8]]}, ValueError, "breakpoints"),
+    ],
+)
+def test_bad_control_values_and_flags_are_named(kwargs, error, name):
+    args = {"model": MODEL, "control": np.sin, "x0": X0, "t_span": (0.0, 1.0), **kwargs}
+    with pytest.raises(error, match=name):
+        simulate(**args)
+
+
+def test_simulate_piecewise_refuses_bool_and_string_coefficients():
+    pieces = _pieces(0.0, 1.0, 4, 5, seed=1)
+    model = HubBeam.from_modal([2.0, 7.5], [0.8, -0.45])
+    x0 = np.zeros(model.n_states)
+    for coef in (pieces.coef > 0, pieces.coef.astype(str)):
+        with pytest.raises(ValueError, match=r"control\.coef"):
+            sim_module.simulate_piecewise(model, dataclasses.replace(pieces, coef=coef), x0)
+    with pytest.raises(TypeError, match="error_estimate"):
+        sim_module.simulate_piecewise(model, pieces, x0, error_estimate="yes")

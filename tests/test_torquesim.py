@@ -120,3 +120,15 @@ def test_bad_arguments_are_named():
         simulate_torque(model, [np.nan], 10.0)
     with pytest.raises(ValueError, match="damping"):
         discretize(model, 0.1, damping=-1.0)
+
+
+def test_damping_and_t0_are_checked():
+    model = hb.HubBeam(hb.lab_arm(), 2)
+    for bad in ("x", [0.1, 0.1, 0.1], True):
+        with pytest.raises(ValueError, match="damping"):
+            simulate_torque(model, [0.0, 1.0], 10.0, damping=bad)
+    # 1e300 + k / 10 are all the same float64: the sample times would be unresolvable
+    with pytest.raises(ValueError, match="t0"):
+        simulate_torque(model, [0.0, 1.0], 10.0, t0=1e300)
+    sim = simulate_torque(model, [0.0, 1.0], 10.0, t0=1e6, damping=[0.01, 0.02])
+    assert sim.t[1] - sim.t[0] == pytest.approx(0.1)

@@ -575,3 +575,17 @@ def test_size_parameters_are_bounded():
     with pytest.raises(ValueError, match="order must be at most"):
         RobustPolynomial(1000)
     SmoothTransition(64.0)  # the bound itself is accepted
+
+
+@pytest.mark.parametrize("bad", ["1", None, 10**400, 1j, [1.0], []])
+def test_smooth_transition_spread_must_be_a_real_number(bad):
+    with pytest.raises(ValueError, match="spread"):
+        SmoothTransition(bad)
+
+
+def test_free_motion_blend_checks_its_transition():
+    with pytest.raises(TypeError, match="transition"):
+        FreeMotionBlend(None)
+    with pytest.raises(TypeError, match="transition"):
+        FreeMotionBlend(tr.MinimalTransition)  # the class, not an instance
+    assert FreeMotionBlend(SmoothTransition(3)).transition.spread == 3.0

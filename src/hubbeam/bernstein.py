@@ -13,6 +13,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from . import _validate as val
+
 __all__ = [
     "Bernstein",
     "basis_matrix",
@@ -195,10 +197,37 @@ class Bernstein:
 
     Like :class:`numpy.polynomial.Chebyshev`: ``coef`` and a ``domain``; calling it
     evaluates, :meth:`deriv` differentiates (in ``t``, not in scaled time).
+
+    Parameters
+    ----------
+    coef : array_like
+        Finite real coefficients, at least one, along the last axis (leading axes batch
+        several polynomials). Complex, boolean and string entries are refused.
+    domain : (float, float)
+        The interval ``(t0, t1)``, finite with ``t0 < t1``. Default ``(0, 1)``.
+
+    Raises
+    ------
+    ValueError
+        For coefficients or a domain outside these rules (the message names which).
     """
 
     coef: np.ndarray
     domain: tuple[float, float] = (0.0, 1.0)
+
+    def __post_init__(self) -> None:
+        c = val.real_array("coef", self.coef)
+        if c.ndim == 0 or c.shape[-1] == 0:
+            raise ValueError(f"coef must hold at least one coefficient, got shape {c.shape}")
+        if not np.all(np.isfinite(c)):
+            raise ValueError("coef must be finite")
+        t0, t1 = (float(x) for x in val.finite_vector("domain", self.domain, 2))
+        if not t1 > t0:
+            raise ValueError(f"domain must have t0 < t1, got {self.domain!r}")
+        if not (np.isfinite(t1 - t0) and np.isfinite(1.0 / (t1 - t0))):
+            raise ValueError(f"domain width t1 - t0 is not representable, got {self.domain!r}")
+        object.__setattr__(self, "coef", c)
+        object.__setattr__(self, "domain", (t0, t1))
 
     @property
     def degree(self) -> int:

@@ -805,6 +805,8 @@ def brunovsky(
         working precision). Degenerate modal data are already rejected by ``HubBeam``.
     ValueError
         For an unknown option, ``c0 = 0`` or a non-finite ``c0``.
+    TypeError
+        For a ``c0`` that is not a real number (a string, complex, boolean or arb ball).
 
     Examples
     --------
@@ -825,7 +827,14 @@ def brunovsky(
     if c0 is not None:
         if isinstance(c0, arb):
             raise TypeError("give c0 as a float, int, Fraction or fmpq (it is used exactly)")
-        c0q = _to_fmpq(c0)
+        try:
+            c0q = _to_fmpq(c0)
+        except TypeError:
+            raise TypeError(
+                f"c0 must be a real number (float, int, Fraction or fmpq), got {c0!r}"
+            ) from None
+        except ValueError:
+            raise ValueError(f"c0 must be a finite number, got {c0!r}") from None
         if c0q == 0:
             raise ValueError("c0 must be nonzero (c0 = 0 gives h = 0)")
     zeta = getattr(model, "zeta", None)

@@ -56,6 +56,9 @@ __all__ = [
 _EPS = np.finfo(float).eps
 #: Highest working precision tried by the multiprecision route [bits] (hubbeam.policy).
 MAX_BITS = POLICY_MAX_BITS
+#: Largest phase ``(t1 - t0) max(omega)`` [rad] of a minimum-energy plan: float64 times
+#: near ``t1`` carry a phase error of about ``eps`` times it, 1e-3 rad at this limit.
+MAX_PHASE = 1e-3 / _EPS
 
 
 # -- the Gramian: Van Loan (float64) and closed form ---------------------------------------
@@ -363,6 +366,16 @@ def _check_model(model: object) -> None:
         )
 
 
+def _check_horizon(model: HubBeam, T: float) -> None:
+    """Refuse (``ValueError``) a duration ``T`` whose fastest phase float64 cannot resolve."""
+    phase = T * float(np.max(model.omega))
+    if not phase <= MAX_PHASE:
+        raise ValueError(
+            f"t1 - t0 = {T:g} s is too long: the fastest mode turns by {phase:.1e} rad (at most "
+            f"{MAX_PHASE:.1e} is accepted; beyond it float64 times cannot resolve its phase)"
+        )
+
+
 def minimum_energy(
     model: HubBeam,
     x0: object,
@@ -382,7 +395,8 @@ def minimum_energy(
     x0, x1 : array_like, shape (n_states,)
         Start and target states.
     t0, t1 : float
-        Start and end times, ``t1 > t0`` [s].
+        Start and end times, ``t1 > t0`` [s], with the fastest mode turning by at most
+        :data:`MAX_PHASE` radians in between (beyond it float64 times cannot resolve it).
     precision : {"auto", "float64", "exact"} or int
         In the vocabulary of :mod:`hubbeam.policy`. ``"float64"``: Van Loan ``expm`` and an LU
         solve, the textbook route (returned even if inaccurate; see ``terminal_error``).
@@ -410,7 +424,7 @@ def minimum_energy(
     x1 = val.finite_vector("x1", x1, n)
     t0 = val.real_float("t0", t0)
     t1 = val.real_float("t1", t1)
-    val.plan_duration(model.omega, t0, t1)
+    _check_horizon(model, val.plan_duration(model.omega, t0, t1))
     val.data_scale(max(float(np.max(np.abs(x0))), float(np.max(np.abs(x1)))))
     prec = parse_precision(precision)
     rtol = val.real_float("rtol", rtol)
@@ -425,23 +439,31 @@ def minimum_energy(
     err = math.inf
     if prec.allows_float64:
         W, Phi = gramian_van_loan(model, T)
-        r = x1 - Phi @ x0
-        try:
-            lam = scipy.linalg.solve(W, r, assume_a="sym")
-        except (np.linalg.LinAlgError, ValueError):
-            lam = np.linalg.lstsq(W, r, rcond=None)[0]
-        mu = scale * lam
-        if not np.all(np.isfinite(mu)):
-            mu = np.zeros(n)
-        # independent prediction of the terminal error from the closed-form Gramian
-        G = _gram_float(model.omega, T)
-        r_exact = x1 - _free_float(model, x0, T)
-        res = scale * (G @ mu) - r_exact
-        bound = 4 * n * _EPS * (np.abs(scale) * (np.abs(G) @ np.abs(mu)) + np.abs(r_exact))
-        size = max(float(np.linalg.norm(r_exact)), 1e-300)
-        err = float(np.linalg.norm(res) + np.linalg.norm(bound)) / size
-        if prec.mode == "auto" and not err <= rtol:
-            mu = None
+        if not (np.all(np.isfinite(W)) and np.all(np.isfinite(Phi))):
+            # never handed to LAPACK ("SVD did not converge"); "auto" goes on to arb
+            if prec.mode == "float64":
+                raise ValueError(
+                    f"t1 - t0 = {T:g} s is too long for float64: the Van Loan exponential of "
+                    "the Gramian is not finite; use a shorter maneuver or precision='auto'"
+                )
+        else:
+            r = x1 - Phi @ x0
+            try:
+                lam = scipy.linalg.solve(W, r, assume_a="sym")
+            except (np.linalg.LinAlgError, ValueError):
+                lam = np.linalg.lstsq(W, r, rcond=None)[0]
+            mu = scale * lam
+            if not np.all(np.isfinite(mu)):
+                mu = np.zeros(n)
+            # independent prediction of the terminal error from the closed-form Gramian
+            G = _gram_float(model.omega, T)
+            r_exact = x1 - _free_float(model, x0, T)
+            res = scale * (G @ mu) - r_exact
+            bound = 4 * n * _EPS * (np.abs(scale) * (np.abs(G) @ np.abs(mu)) + np.abs(r_exact))
+            size = max(float(np.linalg.norm(r_exact)), 1e-300)
+            err = float(np.linalg.norm(res) + np.linalg.norm(bound)) / size
+            if prec.mode == "auto" and not err <= rtol:
+                mu = None
     if mu is None:
         schedule = [prec.bits] if prec.mode == "bits" else bit_schedule(128)
         found = None

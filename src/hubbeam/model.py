@@ -328,6 +328,13 @@ class HubBeam:
             )
         return xs
 
+    def _finite_states(self, x: object) -> np.ndarray:
+        """:meth:`_states`, refusing complex, boolean or non-finite entries (naming ``x``)."""
+        xs = self._states(val.real_array("x", x))
+        if not np.all(np.isfinite(xs)):
+            raise ValueError("x must be finite: the states have NaN or infinite entries")
+        return xs
+
     @staticmethod
     def _col(a: np.ndarray, xs: np.ndarray) -> np.ndarray:
         return a if xs.ndim == 1 else a[:, None]
@@ -406,9 +413,14 @@ class HubBeam:
         ``-sum_{j>N} b_j u_j(l) (v'' + 2 zeta_j omega_j v') / omega_j^4``
         (see :meth:`truncation_bound`), and the free vibration that jumps of ``v`` set off;
         plans add both (``Maneuver.tip_deflection``, docs/theory.md section 12.8).
+
+        Raises
+        ------
+        ValueError
+            If ``x`` or ``v`` is not finite real numbers, or ``v`` has the wrong shape.
         """
         modes = self._need_beam("tip_deflection")
-        _, _, q, _ = self.physical(x)
+        _, _, q, _ = self.physical(self._finite_states(x))
         out = modes.tip @ q
         if v is not None:
             out = out + self.static_correction("tip_deflection") * self._input(v, out)
@@ -427,9 +439,14 @@ class HubBeam:
         (:meth:`truncation_bound`). Plans pass ``v`` (``Maneuver.root_moment``) and add the
         dynamic share of those modes, which a jump of ``v`` at a plan's ends sets ringing
         (docs/theory.md section 12.8, :mod:`hubbeam.unmodelled`).
+
+        Raises
+        ------
+        ValueError
+            If ``x`` or ``v`` is not finite real numbers, or ``v`` has the wrong shape.
         """
         modes = self._need_beam("root_moment")
-        _, _, q, _ = self.physical(x)
+        _, _, q, _ = self.physical(self._finite_states(x))
         out = self.beam.EI * (modes.root_curvature @ q)
         if v is not None:
             out = out + self.beam.EI * self.static_correction("root_moment") * self._input(v, out)
@@ -444,7 +461,7 @@ class HubBeam:
 
     @staticmethod
     def _input(v: object, like: np.ndarray) -> np.ndarray:
-        vv = np.asarray(v, dtype=float)
+        vv = val.finite_times("v", v)
         if vv.shape != np.shape(like):
             raise ValueError(
                 f"v must have the shape of the states' time axis {np.shape(like)}, got {vv.shape}"
@@ -552,7 +569,7 @@ class HubBeam:
         Raises
         ------
         ValueError
-            If the model has no hub inertia.
+            If the model has no hub inertia, or ``v`` or ``x`` is not finite real numbers.
         """
         jr = self.rigid_inertia
         if jr is None:
@@ -560,8 +577,8 @@ class HubBeam:
                 "torque needs the hub inertia J0: give Beam(..., hub_inertia=J0) or "
                 "HubBeam.from_modal(..., hub_inertia=J0)"
             )
-        xs = self._states(x)
-        vv = np.asarray(v, dtype=float)
+        xs = self._finite_states(x)
+        vv = val.finite_times("v", v)
         coupling = self.rho * (self.b * self.omega) @ xs[2::2]
         if self.is_damped:
             coupling = coupling + self.rho * (2.0 * self.zeta * self.b * self.omega) @ xs[3::2]

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _validate as val
 from . import bernstein as bz
 from .nonlinear import HUBS, NonlinearMiss, NonlinearModel, _run, nonlinear_miss
 from .precision import Float64Backend
@@ -44,6 +45,8 @@ __all__ = ["NonlinearCorrected", "NonlinearSteer", "nonlinear_steer"]
 
 #: Newton corrections tried before giving up.
 MAX_CORRECTIONS = 12
+#: Least ``tol`` accepted: a relative error float64 can reach (a few ulps, about 1e-15).
+MIN_TOL = 1e-15
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,9 +155,10 @@ def nonlinear_steer(
         The nonlinear arm to meet: hub angle imposed by an ideal servo, or the plan's torque
         applied open loop.
     tol : float
-        Stop when the nonlinear terminal error, relative to the plan's scale, is below this.
+        Stop when the nonlinear terminal error, relative to the plan's scale, is below this;
+        finite and at least :data:`MIN_TOL` (1e-15, float64's reach).
     max_corrections : int
-        Newton corrections allowed.
+        Newton corrections allowed, an integer >= 1.
 
     Returns
     -------
@@ -166,8 +170,8 @@ def nonlinear_steer(
     Raises
     ------
     ValueError
-        For an unknown ``truth`` or a model without shapes (or without hub inertia for
-        ``truth="torque"``).
+        For an unknown ``truth``, a bad ``tol`` or ``max_corrections``, or a model without
+        shapes (or without hub inertia for ``truth="torque"``).
     RuntimeError
         If Newton's method does not reach ``tol`` (the message gives the residuals).
     """
@@ -178,6 +182,13 @@ def nonlinear_steer(
         raise ValueError(f"truth must be one of {HUBS}, got {truth!r}")
     if not isinstance(maneuver, Maneuver):
         raise TypeError(f"maneuver must be a hubbeam.Maneuver, got {type(maneuver).__name__}")
+    tol = val.positive_float("tol", tol)
+    if not tol >= MIN_TOL:
+        raise ValueError(
+            f"tol must be at least {MIN_TOL:g} (float64 cannot reach a smaller relative "
+            f"error), got {tol!r}"
+        )
+    max_corrections = val.count("max_corrections", max_corrections, maximum=1000)
     model = maneuver.model
     if truth == "torque" and (model.beam is None or model.beam.hub_inertia is None):
         raise ValueError("truth='torque' needs a Beam with hub_inertia")

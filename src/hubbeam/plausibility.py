@@ -24,6 +24,10 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .beam import Beam
 
 __all__ = [
     "PlausibilityError",
@@ -112,7 +116,7 @@ def check_material(
             raise PlausibilityError(f"{name} = {value:g} m on a {length:g} m beam: {what}{hint}")
 
 
-def check_beam(beam) -> None:
+def check_beam(beam: Beam) -> None:
     """Refuse a beam whose ``EI``, ``rho`` and length no slender beam of any material has;
     warn for an odd hub inertia.
 
@@ -123,9 +127,15 @@ def check_beam(beam) -> None:
 
     Raises
     ------
+    TypeError
+        If ``beam`` is not a :class:`hubbeam.Beam`.
     PlausibilityError
         Naming the parameters and the likely factor.
     """
+    from .beam import Beam
+
+    if not isinstance(beam, Beam):
+        raise TypeError(f"beam must be a hubbeam.Beam, got {type(beam).__name__}")
     ratio = beam.EI / beam.rho  # m^4/s^2
     smallest = math.sqrt(ratio / SPECIFIC_STIFFNESS_RANGE[1])
     largest = math.sqrt(ratio / SPECIFIC_STIFFNESS_RANGE[0])

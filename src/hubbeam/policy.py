@@ -38,6 +38,7 @@ MAX_BITS = 16384
 MIN_BITS = 53
 _MAX_REQUEST = 1 << 20
 _DEPRECATED = {"multiprecision": "exact", "arb": "exact"}
+_MODES = ("auto", "float64", "exact", "bits")
 
 
 @dataclass(frozen=True)
@@ -49,11 +50,36 @@ class Precision:
     mode : {"auto", "float64", "exact", "bits"}
         The route asked for.
     bits : int or None
-        The number of bits for ``mode == "bits"``.
+        The number of bits for ``mode == "bits"``, in ``[MIN_BITS, 2**20]``; ``None``
+        otherwise.
+
+    Raises
+    ------
+    ValueError
+        At construction, for a ``mode`` or ``bits`` outside this vocabulary.
     """
 
     mode: str
     bits: int | None = None
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.mode, str) and self.mode in _MODES):
+            raise ValueError(
+                f"Precision mode must be one of {', '.join(map(repr, _MODES))}, got {self.mode!r}"
+            )
+        if self.mode != "bits":
+            if self.bits is not None:
+                raise ValueError(
+                    f"Precision bits must be None for mode {self.mode!r}, got {self.bits!r}"
+                )
+            return
+        if isinstance(self.bits, bool) or not isinstance(self.bits, numbers.Integral):
+            raise ValueError(
+                f"Precision bits must be an integer for mode 'bits', got {self.bits!r}"
+            )
+        if not MIN_BITS <= self.bits <= _MAX_REQUEST:
+            raise ValueError(f"Precision bits must lie in [{MIN_BITS}, 2**20], got {self.bits!r}")
+        object.__setattr__(self, "bits", int(self.bits))
 
     @property
     def label(self) -> str:

@@ -200,7 +200,7 @@ def simulate(
     nodes_per_panel : int, optional
         Gauss-Legendre nodes per panel (2..64), default 16.
     breakpoints : array_like, optional
-        Times in ``[t0, t1]`` (any order, repeats allowed) where the control may have a
+        A vector of times in ``[t0, t1]`` (any order, repeats allowed) where the control may have a
         kink or jump; panels are aligned to them. They are not output times.
     error_estimate : bool, optional
         Integrate again with the coarser rule for :attr:`Simulation.error_estimate`
@@ -216,14 +216,16 @@ def simulate(
     ------
     ValueError
         For a bad ``x0``, ``t_span``, ``times``, ``panels``, ``nodes_per_panel`` or
-        ``breakpoints``, or if ``control`` returns values of the wrong shape, complex or
-        non-finite values; the message names the argument.
+        ``breakpoints``, or if ``control`` returns values of the wrong shape, complex,
+        boolean, string or non-finite values; the message names the argument.
     TypeError
-        If ``model`` is not a :class:`HubBeam` or ``control`` is not callable.
+        If ``model`` is not a :class:`HubBeam`, ``control`` is not callable or
+        ``error_estimate`` is not a bool.
     """
     _check_model(model)
     if not callable(control):
         raise TypeError(f"control must be a callable v(t), got {type(control).__name__}")
+    error_estimate = _check_flag("error_estimate", error_estimate)
     x0 = model.check_state(x0, "x0")
     t0, t1 = _check_span(t_span)
     out_t = _check_times(times, t0, t1)
@@ -355,15 +357,18 @@ def simulate_piecewise(
     Raises
     ------
     ValueError
-        For a bad ``x0``; non-finite, complex or ill-shaped arrays; panels of unequal
-        width, or edges and centres that miss equal centred panels (far from ``t = 0``
-        float64 cannot place short panels); or panels so wide against the fastest mode
-        (``omega_max half`` above :data:`MAX_EXACT_SWING`) that the moment rule would need
-        too many nodes. Use :func:`simulate` for those; the message names the attribute.
+        For a bad ``x0``; non-finite, complex, boolean, string or ill-shaped arrays;
+        panels of unequal width, or edges and centres that miss equal centred panels (far
+        from ``t = 0`` float64 cannot place short panels); or panels so wide against the
+        fastest mode (``omega_max half`` above :data:`MAX_EXACT_SWING`) that the moment
+        rule would need too many nodes. Use :func:`simulate` for those; the message names
+        the attribute.
     TypeError
-        If ``model`` is not a :class:`HubBeam` or ``control`` lacks the attributes.
+        If ``model`` is not a :class:`HubBeam`, ``control`` lacks the attributes or
+        ``error_estimate`` is not a bool.
     """
     _check_model(model)
+    error_estimate = _check_flag("error_estimate", error_estimate)
     pieces = _check_pieces(control)
     x0 = model.check_state(x0, "x0")
     obstacle = _obstacle(model, pieces)
@@ -580,9 +585,7 @@ def _check_pieces(control: object):
     names = ("edges", "mid", "half", "coef")
     arrs = []
     for name, a in zip(names, raw, strict=True):
-        if np.iscomplexobj(np.asarray(a)):
-            raise ValueError(f"control.{name} must be real")
-        arr = np.asarray(a, dtype=float)
+        arr = val.real_array(f"control.{name}", a)
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"control.{name} must be finite")
         arrs.append(arr)
@@ -688,10 +691,20 @@ def _check_times(value: object, t0: float, t1: float) -> np.ndarray | None:
     return arr
 
 
+def _check_flag(name: str, value: object) -> bool:
+    """``value`` as a bool, or ``TypeError`` naming ``name`` (``"yes"`` is not a flag)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
 def _check_breakpoints(value: object, t0: float, t1: float) -> np.ndarray:
     if value is None:
         return np.empty(0)
-    arr = val.finite_vector("breakpoints", np.ravel(np.asarray(value, dtype=object)))
+    raw = np.asarray(value, dtype=object)
+    if raw.ndim > 1:
+        raise ValueError(f"breakpoints must be one-dimensional, got shape {raw.shape}")
+    arr = val.finite_vector("breakpoints", np.ravel(raw))
     if arr.size and (arr.min() < t0 or arr.max() > t1):
         raise ValueError(f"breakpoints must lie in [t0, t1] = [{t0!r}, {t1!r}]")
     return arr
@@ -964,10 +977,13 @@ def _sample_control(
 
 def _call_control(control: Control, t: np.ndarray) -> np.ndarray:
     """``control(t)`` checked: real, finite, same shape as ``t``."""
-    raw = control(t)
-    if np.iscomplexobj(raw):
-        raise ValueError("control must return real values, got a complex array")
+    out = control(t)
     try:
+        raw = np.asarray(out)
+        if raw.dtype.kind == "c":
+            raise TypeError("got a complex array")
+        if raw.dtype.kind in "bUSVMm":  # numpy would make True 1.0 and parse "1"
+            raise TypeError(f"got {raw.dtype} values")
         v = np.asarray(raw, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"control must return an array of real numbers: {exc}") from None

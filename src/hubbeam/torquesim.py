@@ -75,7 +75,13 @@ def discretize(
     _check_hold(hold)
     a, b = model.torque_matrices()
     if damping is not None:
-        zeta = np.broadcast_to(np.asarray(damping, dtype=float), model.b.shape)
+        zeta = val.real_array("damping", damping)
+        if zeta.ndim > 1 or zeta.size not in (1, model.n_modes):
+            raise ValueError(
+                f"damping must be a scalar or one ratio per mode ({model.n_modes}), "
+                f"got shape {zeta.shape}"
+            )
+        zeta = np.broadcast_to(zeta, model.b.shape)
         if not np.all(np.isfinite(zeta)) or np.any(zeta < 0):
             raise ValueError("damping must be finite and >= 0")
         idx = 3 + 2 * np.arange(model.n_modes)
@@ -116,6 +122,9 @@ def simulate_torque(
         Samples per second [Hz].
     x0 : array_like, optional
         The state at ``t0`` (default: rest at angle 0).
+    t0 : float, optional
+        The time of the first sample [s] (default 0); the step ``1 / rate`` must be
+        resolvable in float64 next to it (larger than ``1e-12 |t|``).
     hold : {"zoh", "linear"}
         How the drive holds a sample over a step.
     extra_steps : int, optional
@@ -137,6 +146,12 @@ def simulate_torque(
     steps = u.size - 1 + extra
     if steps > MAX_STEPS:
         raise ValueError(f"{steps} steps is more than {MAX_STEPS}: lower the rate")
+    end = start + steps / hz
+    if steps > 0 and not 1.0 / hz > 1e-12 * max(abs(start), abs(end)):
+        raise ValueError(
+            f"t0 = {start:g} is too far from 0 for steps of 1/rate = {1.0 / hz:g} s: the "
+            "sample times are not resolvable in float64; measure time from a nearer origin"
+        )
     x = np.zeros(model.n_states) if x0 is None else model.check_state(x0, "x0")
     phi, g0, g1 = discretize(model, 1.0 / hz, hold, damping)
     uu = np.concatenate([u, np.full(extra + 1, u[-1])])

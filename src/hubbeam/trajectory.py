@@ -22,8 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _validate as val
 from . import flat
-from .family import check_transition
+from .family import _require, check_transition
 from .flat import ModalSeries
 from .numerics import flat_ratios, free_motion
 from .precision import InsufficientPrecision
@@ -388,13 +389,15 @@ class SmoothTransition:
     spread: float = 2.0
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.spread) and self.spread > 1.0):
+        spread = val.real_float("spread", self.spread)
+        if not spread > 1.0:
             raise ValueError(f"spread must be a finite number > 1, got {self.spread!r}")
-        if self.spread > MAX_SPREAD:
+        if spread > MAX_SPREAD:
             raise ValueError(
                 f"spread must be at most {MAX_SPREAD:g} (the degree grows like spread x 4N; "
                 f"spread={self.spread!r} would allocate beyond any useful plan)"
             )
+        object.__setattr__(self, "spread", spread)
 
     @property
     def name(self) -> str:
@@ -449,6 +452,16 @@ class FreeMotionBlend(BlendFamily):
     """
 
     transition: object = MinimalTransition()
+
+    def __post_init__(self) -> None:
+        if isinstance(self.transition, type):
+            raise TypeError(
+                f"transition must be a transition instance, got the class "
+                f"{self.transition.__name__}: pass {self.transition.__name__}()"
+            )
+        _require(
+            self.transition, ("degree", "points"), "transition must be a hubbeam.family.Transition"
+        )
 
     @property
     def name(self) -> str:
