@@ -34,6 +34,22 @@ def test_panel_edges_respect_break_points_and_width():
     assert panel_edges(0.0, 1.0, 10.0, minimum=4).size == 5
 
 
+def test_peak_abs_refines_every_near_maximum_of_an_equiripple_function():
+    """Sixty crests of nearly equal height (a least-peak plan is equiripple), sampled at
+    about 7 points a period: the highest crest (1% up, at t = 0.4) is sampled at 0.95,
+    below sixteen others; every maximum within 10% of the largest sample is refined, so it
+    is found (the top sixteen alone gave 1.0)."""
+    w = 2 * np.pi * 60
+
+    def f(t):
+        t = np.asarray(t, dtype=float)
+        return (1 + 0.01 * np.exp(-(((t - 0.4) / 0.004) ** 2))) * np.cos(w * t)
+
+    dense = np.max(np.abs(f(np.linspace(0.0, 1.0, 2_000_001))))
+    assert dense == pytest.approx(1.01, abs=1e-9)
+    assert peak_abs(f, np.linspace(0.0, 1.0, 440)) == pytest.approx(dense, rel=1e-9)
+
+
 def test_peak_abs_finds_a_narrow_peak_between_samples():
     def f(t):
         return np.exp(-(((t - 0.123456) / 0.01) ** 2)) * 3.0

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from hubbeam import HubBeam, lab_arm, rest_to_rest, simulate, steer
 from hubbeam.gramian import minimum_energy
-from hubbeam.optimal import InfeasibleError, Optimal, OptimalPlan
+from hubbeam.optimal import InfeasibleError, Optimal, OptimalPlan, least_scaled_peak
 from hubbeam.trajectory import Problem, family_from_name
 
 TWO = HubBeam.from_modal([2.0, 7.5], [-0.8, 0.3], hub_inertia=0.5)
@@ -394,8 +394,6 @@ def e_poly(z, k):
 
 
 def test_problem_without_the_models_damping_is_refused():
-    from hubbeam.optimal import least_scaled_peak
-
     arm = damped_arm(0.05)
     x0, x1 = rest(arm, 1.0)
     undamped = Problem(arm.omega, arm.b, x0, x1, 0.0, 2.0)
@@ -403,6 +401,48 @@ def test_problem_without_the_models_damping_is_refused():
         Optimal(degree=40).prepare(arm, undamped)
     with pytest.raises(ValueError, match="zeta"):
         least_scaled_peak(Optimal(max_acceleration=1.0, degree=40), arm, undamped)
+
+
+def test_acceleration_limit_holds_on_a_dense_grid():
+    """A plan's acceleration peak is refined at every near maximum (numerics.peak_abs): the
+    limit then holds on 100001 points (it was exceeded by 3.8e-4 when only the top sixteen
+    sampled maxima were refined: found by a review session)."""
+    model = HubBeam.from_modal([4.037506838339455], [-1.5763709062719347])
+    angle, T, limit = -37.644669660009164, 8.224620136396634, 2.5
+    m = rest_to_rest(
+        model, angle, T, trajectory=Optimal(objective="energy", max_acceleration=limit)
+    )
+    t = np.linspace(m.t0, m.t1, 100001)
+    assert np.max(np.abs(m.control(t))) <= limit
+    assert np.max(np.abs(m.control(t))) <= m.peak_control * (1 + 1e-12)
+    x0, x1 = rest(model, angle)
+    assert np.linalg.norm(sim_final(model, m, x0) - x1) <= 1e-8 * abs(angle)
+
+
+def test_infeasible_after_refinement_says_the_grid_least_is_not_dense():
+    """The dense check tightened the limit below what the program can meet: the error says
+    so, not only 'no plan meets 2.27 (the least is 2.267)', which contradicts itself."""
+    model = HubBeam.from_modal([4.037506838339455], [-1.5763709062719347])
+    fam = Optimal(objective="energy", smooth=2, max_acceleration=2.27)
+    with pytest.raises(InfeasibleError, match="once checked densely") as err:
+        rest_to_rest(model, -37.644669660009164, 8.224620136396634, trajectory=fam)
+    assert err.value.limits == ("max_acceleration",)
+
+
+def test_least_scaled_peak_does_not_depend_on_the_units_of_the_limit():
+    """The problem is linear: least_scaled_peak(limit) * limit is one number (it drifted by
+    25% at 1e9 and 17x at 1e12, the solver's absolute tolerance acting on a tiny value)."""
+    model = HubBeam.from_modal([2.0, 7.5], [-0.8, 0.3], hub_inertia=0.5)
+    x0 = np.zeros(model.n_states)
+    x1 = x0.copy()
+    x1[0] = 1.0
+    problem = Problem(model.omega, model.b, x0, x1, 0.0, 2.0)
+    for key in ("max_acceleration", "max_torque"):
+        values = [
+            least_scaled_peak(Optimal(**{key: lim}), model, problem) * lim
+            for lim in (1.0, 1e9, 1e12)
+        ]
+        assert max(values) <= min(values) * (1 + 1e-6), (key, values)
 
 
 def test_slow_modes_in_a_short_time_plan_at_least_peak():

@@ -108,28 +108,44 @@ def peak_abs(
     zooms: int = 3,
     candidates: int = 16,
 ) -> float:
-    """``max |f|`` on the span of ``grid``: sampled there, then zoomed at the top maxima.
+    """``max |f|`` on the span of ``grid``: sampled there, then zoomed at the local maxima.
 
-    The ``candidates`` highest local maxima of ``|f|`` on ``grid`` (and both ends) are each
-    refined ``zooms`` times on 65 points between their neighbours. ``grid`` must resolve
-    every peak (a few samples per oscillation of ``f``); the refinement then finds its
-    height to a relative ``(1/32)^(2 zooms)`` of the grid's curvature error.
+    Every local maximum of ``|f|`` on ``grid`` (and both ends) within :data:`PEAK_SHARE` of
+    the largest sample is refined, together with the ``candidates`` highest ones: ``zooms``
+    times on 65 points between its neighbours, all of them in one evaluation of ``f`` per
+    zoom. A plan with many maxima of nearly equal height (a least-peak plan is
+    equiripple) has its true maximum among them whatever order the samples rank them in.
+    ``grid`` must resolve every peak (a few samples per oscillation of ``f``); the
+    refinement then finds its height to a relative ``(1/32)^(2 zooms)`` of the grid's
+    curvature error.
     """
     grid = np.asarray(grid, dtype=float)
     vals = np.abs(np.asarray(f(grid), dtype=float))
     best = float(np.max(vals))
     inner = np.flatnonzero((vals[1:-1] >= vals[:-2]) & (vals[1:-1] >= vals[2:])) + 1
     cand = np.concatenate([[0, grid.size - 1], inner])
-    top = cand[np.argsort(vals[cand])[-candidates:]]
-    for i in top:
-        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-        for _ in range(zooms):
-            fine = np.linspace(lo, hi, 65)
-            fv = np.abs(np.asarray(f(fine), dtype=float))
-            k = int(np.argmax(fv))
-            best = max(best, float(fv[k]))
-            lo, hi = fine[max(k - 1, 0)], fine[min(k + 1, 64)]
+    order = np.argsort(vals[cand])
+    near = cand[vals[cand] >= (1.0 - PEAK_SHARE) * best]
+    top = np.union1d(cand[order[-candidates:]], near)
+    lo = grid[np.maximum(top - 1, 0)]
+    hi = grid[np.minimum(top + 1, grid.size - 1)]
+    steps = np.linspace(0.0, 1.0, 65)
+    rows = np.arange(top.size)
+    for _ in range(zooms):
+        fine = lo[:, None] + (hi - lo)[:, None] * steps[None, :]
+        fine[:, -1] = hi
+        fv = np.abs(np.asarray(f(fine.ravel()), dtype=float)).reshape(fine.shape)
+        k = np.argmax(fv, axis=1)
+        best = max(best, float(np.max(fv[rows, k])))
+        lo = fine[rows, np.maximum(k - 1, 0)]
+        hi = fine[rows, np.minimum(k + 1, 64)]
     return best
+
+
+#: Local maxima of the samples within this share of the largest are all refined by
+#: :func:`peak_abs`: eight samples a period of a sinusoid miss its crest by at most
+#: ``1 - cos(pi / 8)``, 7.6%.
+PEAK_SHARE = 0.1
 
 
 def free_motion(

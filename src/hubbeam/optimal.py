@@ -1161,12 +1161,17 @@ def _solve_program(maps, Q, limits, objective, cap, band, boost):
         goal = u
         unit_goal = unit
     elif objective == "minmax":  # the largest peak relative to its limit
+        # in units of the reference member's (far below 1 the solver's absolute tolerance
+        # would otherwise decide the value)
+        unit_goal = max(
+            max(float(np.max(np.abs(exprs[n][0]))) * exprs[n][2] / b for n, b in limits.items()),
+            1e-300,
+        )
         tvar = cp.Variable()
         for name, bound in limits.items():
             q0, AQo, sc = exprs[name]
-            cons.extend(_two_sided((q0 + AQo @ delta) * (sc / bound), tvar))
+            cons.extend(_two_sided((q0 + AQo @ delta) * (sc / bound / unit_goal), tvar))
         goal = tvar
-        unit_goal = 1.0
     else:
         name = "acceleration" if objective == "peak" else objective
         q0, AQo, sc = exprs[name]
@@ -1508,6 +1513,8 @@ def _prepare(opt: Optimal, model: HubBeam, problem: Problem) -> OptimalPlan:
     for attempt in range(MAX_REFINEMENTS + 1):
         maps = _build_maps(opt, model, problem, grid_factor=2**attempt)
         sol = _solve(opt, maps, effective, opt.objective, cap, band)
+        if sol is None and attempt:
+            raise _after_refinement(_diagnose(opt, maps, effective, cap, T), wanted, effective)
         if sol is None:
             raise _diagnose(opt, maps, effective, cap, T)
         band = sol.band
@@ -1527,6 +1534,22 @@ def _prepare(opt: Optimal, model: HubBeam, problem: Problem) -> OptimalPlan:
         f"the plan of {T:g} s could not be brought within {names} after "
         f"{MAX_REFINEMENTS} refinements",
         tuple(_KEY_OF[k] for k in over),
+    )
+
+
+def _after_refinement(err: InfeasibleError, wanted: dict, effective: dict) -> InfeasibleError:
+    """``err`` of a program whose limits the dense check had tightened (``effective``
+    below ``wanted``): its least values are on the optimizer's grid, where the plans peak
+    lower than between its points, so they may lie below the limits they cannot meet."""
+    aims = ", ".join(
+        f"{_KEY_OF[k]} to {effective[k]:.6g}" for k in wanted if effective[k] < wanted[k]
+    )
+    return InfeasibleError(
+        f"{err} once checked densely: between the optimizer's grid points the plans peak "
+        f"higher than on them (where the least values are taken), and the program with "
+        f"the limits tightened for that ({aims}) has no solution",
+        err.limits,
+        err.least,
     )
 
 
