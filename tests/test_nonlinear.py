@@ -259,3 +259,81 @@ def test_tip_body_miss_against_an_element_model():
     fem = angle_miss(plan, 3)
     assert miss.angle_error == pytest.approx(fem, rel=1e-3)
     assert abs(miss.angle_error) > 1e-6
+
+
+# -- Coulomb hub friction: stick and slip ---------------------------------------------------------
+
+
+def _coulomb_arm(cf: float, modes: int = 1, EI: float = 1840.0) -> HubBeam:
+    """A stiff arm (nearly rigid: the checks below are the rigid body's) with Coulomb
+    friction ``cf`` [N m] at the hub."""
+    beam = Beam(length=1.0, EI=EI, rho=0.54, offset=0.04, hub_inertia=0.1, hub_friction=(0.0, cf))
+    return HubBeam(beam, modes)
+
+
+def _constant(value: float):
+    return lambda t: np.full(np.shape(t), value)
+
+
+def test_coulomb_friction_stops_a_coasting_hub_and_holds_it():
+    """No torque, the hub spinning at 0.1 rad/s: friction stops it after the rigid body's
+    distance r0^2 J / (2 cf) and then holds it at rest (the friction's sign flipping at
+    rest made the solver crawl: a plan's open-loop check never ended)."""
+    model = _coulomb_arm(0.05)
+    J = model.beam.total_inertia
+    x = simulate_nonlinear(model, _constant(0.0), model.state(0.0, 0.1), (0.0, 1.0))
+    assert x[1] == 0.0
+    assert x[0] == pytest.approx(0.1**2 * J / (2 * 0.05), rel=1e-4)
+
+
+def test_coulomb_friction_holds_below_breakaway_and_slides_above():
+    model = _coulomb_arm(0.05)
+    J = model.beam.total_inertia
+    held = simulate_nonlinear(model, _constant(0.04), model.state(0.0), (0.0, 1.0))
+    assert np.all(held == 0.0)  # the friction holds the hub: nothing moves
+    slid = simulate_nonlinear(model, _constant(0.06), model.state(0.0), (0.0, 1.0))
+    assert slid[1] == pytest.approx(0.01 / J, rel=0.01)  # the rigid body's, to the beam's swing
+    # sliding all along, the angular momentum about the axis gains (tau - cf) t exactly
+    _, rate, q, qd = model.physical(slid)
+    momentum = NonlinearModel.of(model, "consistent").momentum(rate, q, qd)
+    assert momentum == pytest.approx(0.01, rel=1e-8)
+
+
+def test_nonlinear_check_with_coulomb_friction_finishes():
+    """The reviewed case (hubbeam slew with hub_friction = [0.01, 0.02] ran for minutes)."""
+    beam = Beam(
+        length=1.0, EI=18.4, rho=0.54, offset=0.04, hub_inertia=0.1, hub_friction=(0.01, 0.02)
+    )
+    m = rest_to_rest(HubBeam(beam, 4), np.pi / 2, 2.0)
+    check = nonlinear_check(m)
+    assert check.within
+    assert abs(check.angle_error) < 1e-3
+
+
+def test_simulate_nonlinear_names_bad_arguments():
+    x0 = MODEL.state(0.0)
+    for kwargs, words in [
+        ({"rtol": float("nan")}, "rtol"),
+        ({"rtol": 0.0}, "rtol"),
+        ({"rtol": -1.0}, "rtol"),
+        ({"rtol": "a"}, "rtol"),
+        ({"atol": float("nan")}, "atol"),
+        ({"atol": 0.0}, "atol"),
+    ]:
+        with pytest.raises(ValueError, match=words):
+            simulate_nonlinear(MODEL, ZERO, x0, (0.0, 1.0), **kwargs)
+    with pytest.raises(ValueError, match="t_span"):
+        simulate_nonlinear(MODEL, ZERO, x0, (0.0, 1e300))
+    with pytest.raises(TypeError, match="drive"):
+        simulate_nonlinear(MODEL, None, x0, (0.0, 1.0))
+    with pytest.raises(ValueError, match="drive must return finite"):
+        simulate_nonlinear(MODEL, lambda t: np.full(np.shape(t), np.nan), x0, (0.0, 1.0))
+
+
+def test_nonlinear_checks_name_a_bad_plan_and_rate():
+    with pytest.raises(TypeError, match="maneuver"):
+        nonlinear_miss(None)
+    with pytest.raises(TypeError, match="plan"):
+        nonlinear_check(1.0)
+    with pytest.raises(ValueError, match="rate"):
+        spinning_frequencies(MODEL, 1e300)

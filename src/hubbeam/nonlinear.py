@@ -326,7 +326,7 @@ def _samples(duration: float, omega_max: float, degree: int = 0) -> int:
     return int(min(max(4001, 40 * cycles, 40 * degree), 400_001))
 
 
-def _integrate(rhs, y0, t0, t1, omega_max, rtol, atol, dense=False):
+def _integrate(rhs, y0, t0, t1, omega_max, rtol, atol, dense=False, events=None):
     from scipy.integrate import solve_ivp
 
     sol = solve_ivp(
@@ -338,6 +338,7 @@ def _integrate(rhs, y0, t0, t1, omega_max, rtol, atol, dense=False):
         atol=atol,
         max_step=2.0 / omega_max,  # measured: results to 1e-11 at 2.5x fewer steps than pi/4
         dense_output=dense,
+        events=events,
     )
     if not sol.success:
         raise RuntimeError(f"the nonlinear integration failed: {sol.message}")
@@ -387,10 +388,33 @@ def simulate_nonlinear(
         raise ValueError(f"hub must be one of {HUBS}, got {hub!r}")
     if hub == "torque" and (model.beam is None or model.beam.hub_inertia is None):
         raise ValueError("the torque-driven nonlinear model needs a Beam with hub_inertia")
+    if not callable(drive):
+        raise TypeError(f"drive must be a callable of time, got {type(drive).__name__}")
     nm = NonlinearModel.of(model, terms)
     xs = model.check_state(x0, "x0")
     t0, t1 = _span(t_span)
+    rtol = val.real_float("rtol", rtol)
+    if not MIN_RTOL <= rtol < 1.0:
+        raise ValueError(f"rtol must be in [{MIN_RTOL:g}, 1) (the solver's reach), got {rtol!r}")
+    if atol is not None:
+        atol = val.positive_float("atol", atol)
+    steps = (t1 - t0) * float(np.max(nm.omega)) / 2.0  # the solver's steps at least
+    if not steps <= MAX_NONLINEAR_STEPS:
+        raise ValueError(
+            f"t_span of {t1 - t0:g} s needs at least {steps:.2g} solver steps for the fastest "
+            f"mode (at most {MAX_NONLINEAR_STEPS:g}): shorten it or use fewer modes"
+        )
+    probe = np.asarray(drive(np.array([t0, t1])), dtype=float)
+    if not np.all(np.isfinite(probe)):
+        raise ValueError("drive must return finite values (it gave NaN or infinity at t0 or t1)")
     return _run(nm, drive, xs, t0, t1, hub, rtol, atol)
+
+
+#: Tightest ``rtol`` of :func:`simulate_nonlinear` (scipy's DOP853 raises lower ones to
+#: ``100 eps``).
+MIN_RTOL = 1e-13
+#: Most solver steps (``(t1 - t0) omega_max / 2`` at least) of one :func:`simulate_nonlinear`.
+MAX_NONLINEAR_STEPS = 1e8
 
 
 def _span(t_span) -> tuple[float, float]:
@@ -438,23 +462,90 @@ def _run(
     y0 = np.concatenate(([theta, rate], q, qd))
 
     rho, jr = nm.rho, (nm.inertia or 0.0) - nm.rho * float(b @ b)
+    cv, cf = nm.friction
     out2 = np.empty(2 * n + 2)
 
-    def g(t, y):
-        r = y[1]
-        qq, qv = y[2 : 2 + n], y[2 + n :]
-        tau = nm.net_torque(float(at(t)[0]), r)
-        eq = e @ qq
-        free = (r * r) * eq - damp * qv - w2 * qq
-        acc = (tau - 2.0 * rho * r * (eq @ qv) + rho * (b @ free)) / (jr + rho * (qq @ eq))
-        out2[0], out2[1] = r, acc
-        out2[2 : 2 + n] = qv
-        out2[2 + n :] = free + b * acc
-        return out2.copy()
+    def rhs(side):
+        """The right-hand side while the hub slides in direction ``side`` (its Coulomb
+        friction ``-cf side``), or, for ``side = 0`` without Coulomb friction, slides
+        freely; ``side = None``: the hub sticks (held by friction, ``theta' = 0``)."""
 
-    sol = _integrate(g, y0, t0, t1, wmax, rtol, atol or _atol(scale))
-    y = sol.y[:, -1]
+        def g(t, y):
+            r = 0.0 if side is None else y[1]
+            qq, qv = y[2 : 2 + n], y[2 + n :]
+            eq = e @ qq
+            free = (r * r) * eq - damp * qv - w2 * qq
+            if side is None:
+                acc = 0.0
+            else:
+                tau = float(at(t)[0]) - cv * r - cf * side
+                acc = (tau - 2.0 * rho * r * (eq @ qv) + rho * (b @ free)) / (jr + rho * (qq @ eq))
+            out2[0], out2[1] = r, acc
+            out2[2 : 2 + n] = qv
+            out2[2 + n :] = free + b * acc
+            return out2.copy()
+
+        return g
+
+    tol = atol or _atol(scale)
+    if cf == 0.0:
+        sol = _integrate(rhs(0.0), y0, t0, t1, wmax, rtol, tol)
+        y = sol.y[:, -1]
+        return model.state(y[0], y[1], y[2 : 2 + n], y[2 + n :])
+    y = _stick_slip(rhs, y0, t0, t1, wmax, rtol, tol, at, rho, b, damp, w2, cf)
     return model.state(y[0], y[1], y[2 : 2 + n], y[2 + n :])
+
+
+#: Most stick and slip phases of one Coulomb-friction integration (:func:`_stick_slip`).
+MAX_FRICTION_PHASES = 10_000
+
+
+def _stick_slip(rhs, y0, t0, t1, wmax, rtol, atol, at, rho, b, damp, w2, cf) -> np.ndarray:
+    """Integrate the torque-driven hub with Coulomb friction ``cf`` as stick and slip.
+
+    ``sign(theta')`` jumps where the hub stops; integrated as one right-hand side, the
+    solver meets that jump at every step near rest (a plan ends at rest) and crawls. Here
+    each phase is smooth: while the hub slides its friction has one sign, and the phase
+    ends where ``theta'`` reaches 0 (an event); at rest the hub sticks while the friction
+    can hold it, ``|tau + rho b.q''_free| <= cf`` (the torque that keeps ``theta'' = 0``),
+    and breaks away (an event) in the direction of that torque once it cannot.
+    """
+
+    def holding(t, y):  # the friction torque that keeps a resting hub at rest
+        qq, qv = y[2 : 2 + len(b)], y[2 + len(b) :]
+        return float(at(t)[0]) + rho * float(b @ (-damp * qv - w2 * qq))
+
+    t, y = t0, np.array(y0, dtype=float)
+    for _ in range(MAX_FRICTION_PHASES):
+        if t >= t1:
+            return y
+        side = float(np.sign(y[1]))
+        if side == 0.0:
+            need = holding(t, y)
+            if abs(need) <= cf:  # stick until the friction cannot hold the hub
+                up = lambda tt, yy: holding(tt, yy) - cf  # noqa: E731
+                down = lambda tt, yy: holding(tt, yy) + cf  # noqa: E731
+                up.terminal, up.direction = True, 1.0
+                down.terminal, down.direction = True, -1.0
+                sol = _integrate(rhs(None), y, t, t1, wmax, rtol, atol, events=[up, down])
+                t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+                y[1] = 0.0
+                if sol.status != 1:
+                    return y
+                side = 1.0 if sol.t_events[0].size else -1.0
+            else:
+                side = float(np.sign(need))
+        stop = lambda tt, yy: yy[1]  # noqa: E731
+        stop.terminal, stop.direction = True, -side
+        sol = _integrate(rhs(side), y, t, t1, wmax, rtol, atol, events=[stop])
+        t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+        if sol.status != 1:
+            return y
+        y[1] = 0.0  # at rest: stick or slide again, decided at the top
+    raise RuntimeError(
+        f"the hub stopped and started more than {MAX_FRICTION_PHASES} times under Coulomb "
+        "friction: the torque hovers at the friction level; check the plan's torque"
+    )
 
 
 def _atol(scale: float) -> float:
@@ -472,6 +563,8 @@ def spinning_frequencies(model: HubBeam, rate: float, terms: str = "consistent")
     r = val.real_float("rate", rate)
     nm = NonlinearModel.of(model, terms)
     k = np.diag(nm.omega**2) - r * r * nm.centrifugal
+    if not np.all(np.isfinite(k)):
+        raise ValueError(f"rate={r:g} rad/s is too large: rate^2 times the stiffening overflows")
     lam = np.linalg.eigvalsh(0.5 * (k + k.T))
     if np.any(lam <= 0):
         raise ValueError(
@@ -538,6 +631,18 @@ def plan_drive(plan, hub: str, samples: int | None = None):
     return _spline(t, np.stack([x[0], x[1], v]))
 
 
+def _check_plan(name: str, plan: object) -> None:
+    """``TypeError`` naming ``name`` unless ``plan`` looks like a plan: a model, its
+    interval and its boundary states (the signals each check reads are its own)."""
+    if not all(hasattr(plan, a) for a in ("t0", "t1", "x0", "x1")) or not isinstance(
+        getattr(plan, "model", None), HubBeam
+    ):
+        raise TypeError(
+            f"{name} must be a plan (a hubbeam.Maneuver or another plan with model, t0, t1, "
+            f"x0 and x1), got {type(plan).__name__}"
+        )
+
+
 def tip_vibration(nm: NonlinearModel, x: np.ndarray, target: np.ndarray) -> float:
     """Largest tip deflection [m] the free vibration from ``x`` (about ``target``) can reach."""
     dx = x - target
@@ -560,6 +665,7 @@ def nonlinear_miss(maneuver, hub: str = "torque", terms: str = "consistent") -> 
     """
     if hub not in HUBS:
         raise ValueError(f"hub must be one of {HUBS}, got {hub!r}")
+    _check_plan("maneuver", maneuver)
     model = maneuver.model
     if hub == "torque" and (model.beam is None or model.beam.hub_inertia is None):
         raise ValueError("the torque-driven nonlinear model needs a Beam with hub_inertia")
@@ -643,6 +749,7 @@ def nonlinear_check(plan) -> NonlinearCheck | None:
 
     ``None`` for a model from modal data (no shapes: no nonlinear model).
     """
+    _check_plan("plan", plan)
     model = plan.model
     if model is None or model.beam is None or model.modes is None:
         return None
