@@ -69,6 +69,10 @@ def test_bad_arguments():
         fastest_slew(MODEL, 0.0, max_torque=1.0)
     with pytest.raises(ValueError, match="no slew"):
         fastest_slew(MODEL, 1.0, max_torque=1e-9, max_duration=8.0)
+    # below float64's spacing of durations the bisection never ended (found by a review)
+    for tol in (1e-16, 1e-13, 0.0, 1.0):
+        with pytest.raises(ValueError, match="duration_tol"):
+            fastest_slew(MODEL, 1.0, max_torque=1.0, duration_tol=tol)
 
 
 def test_max_duration_is_searched_up_to_itself():

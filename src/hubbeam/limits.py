@@ -123,6 +123,11 @@ def _refuse_unreachable(model, angle, limits, t_max, budget) -> None:
             )
 
 
+#: Finest ``duration_tol`` of :func:`fastest_slew` (relative; float64 spaces durations by
+#: 2.2e-16 of themselves, and the bisection must be able to halve its bracket).
+MIN_DURATION_TOL = 1e-12
+
+
 def fastest_slew(
     model: HubBeam,
     angle: float,
@@ -151,7 +156,8 @@ def fastest_slew(
     max_acceleration : float, optional
         Limit on the hub acceleration ``max |v|`` [rad/s^2]. At least one limit is needed.
     duration_tol : float, optional
-        Relative accuracy of the duration found, in (0, 1). Default 1e-3.
+        Relative accuracy of the duration found, in [1e-12, 1) (:data:`MIN_DURATION_TOL`).
+        Default 1e-3.
     max_duration : float, optional
         The longest slew considered [s].
     time_step : float, optional
@@ -199,8 +205,11 @@ def fastest_slew(
             "max_acceleration"
         )
     tol = val.positive_float("duration_tol", duration_tol)
-    if not tol < 1.0:
-        raise ValueError(f"duration_tol must lie in (0, 1), got {duration_tol!r}")
+    if not MIN_DURATION_TOL <= tol < 1.0:
+        raise ValueError(
+            f"duration_tol must lie in [{MIN_DURATION_TOL:g}, 1) (a finer relative duration is "
+            f"below what float64 times and the plans' verification resolve), got {duration_tol!r}"
+        )
     t_max = val.positive_float("max_duration", max_duration)
     step = None if time_step is None else val.positive_float("time_step", time_step)
     if step is not None and step > t_max:
