@@ -402,6 +402,13 @@ def test_bad_usage_exits_2(tmp_path, monkeypatch, capsys, args):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_too_many_modes_names_the_option(tmp_path, monkeypatch, capsys):
+    """--modes 100000 named the spillover check's truth modes (100020), not --modes."""
+    monkeypatch.chdir(tmp_path)
+    assert call("slew", "--modes", "100000") == 2
+    assert "argument --modes: must be at most 99980" in capsys.readouterr().err
+
+
 def test_slew_smooth_trajectory(tmp_path, monkeypatch, capsys):
     """--trajectory smooth plans with the free-motion blend and is recorded in the JSON."""
     monkeypatch.chdir(tmp_path)

@@ -198,6 +198,31 @@ def test_files_are_never_overwritten_without_force(plan, tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
+def test_links_records_and_missing_parents(plan, tmp_path):
+    """A broken link is replaced only with force; a maneuver.json (an export's own input)
+    never; missing parent directories are made, a file in their place is named (found by a
+    review session: the link was replaced silently, a record overwritten with CSV, and a
+    missing parent gave an error naming a temporary file)."""
+    link = tmp_path / "drive.csv"
+    link.symlink_to(tmp_path / "nowhere.csv")
+    with pytest.raises(OutputExistsError, match="force"):
+        export(plan, link, 100, "csv")
+    assert link.is_symlink() and not link.exists()
+    record = tmp_path / "out" / "maneuver.json"
+    record.parent.mkdir()
+    record.write_text("{}")
+    with pytest.raises(OutputExistsError, match="maneuver record"):
+        export(plan, record, 100, "csv", force=True)
+    assert record.read_text() == "{}"
+    deep = tmp_path / "new" / "sub" / "drive.csv"
+    export(plan, deep, 100, "csv")
+    assert deep.read_text().startswith("t,theta")
+    (tmp_path / "afile").write_text("mine")
+    with pytest.raises(OutputExistsError, match="afile is a file"):
+        export(plan, tmp_path / "afile" / "drive.csv", 100, "csv")
+    assert (tmp_path / "afile").read_text() == "mine"
+
+
 def test_bad_arguments_are_named(plan, tmp_path):
     with pytest.raises(ValueError, match="rate"):
         plan.sample(0)

@@ -178,13 +178,6 @@ def _smooth_order(text: str) -> int:
     return n
 
 
-def _positive(text: str) -> float:
-    x = _finite(text)
-    if x <= 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
-    return x
-
-
 def _count(text: str) -> int:
     try:
         n = int(text)
@@ -592,10 +585,24 @@ def _compare_methods() -> tuple[str, ...]:
     return METHODS
 
 
+def _mode_count(text: str) -> int:
+    """``--modes`` of slew and steer: at most ``MAX_MODES - 20`` (the spillover check plans
+    on a truth model of ``max(60, N + 20)`` modes)."""
+    from ._validate import MAX_MODES
+
+    n = _count(text)
+    if n > MAX_MODES - 20:
+        raise argparse.ArgumentTypeError(
+            f"must be at most {MAX_MODES - 20} (the spillover check uses N + 20 modes), "
+            f"got {text!r}"
+        )
+    return n
+
+
 def _common(p: argparse.ArgumentParser, suffix: str = "") -> None:
     p.add_argument(
         "--modes",
-        type=_count,
+        type=_mode_count,
         default=4,
         metavar="N",
         help="number of beam modes in the model (default 4)",
@@ -1288,7 +1295,7 @@ def _export(args: argparse.Namespace, progress: Progress) -> int:
         raise UsageError("--out must name a file, got an empty string")
     rate_txt = f"{args.rate:g}".replace(".", "p")
     out = Path(args.out) if args.out else base / f"drive-{rate_txt}hz.{EXPORT_SUFFIX[args.format]}"
-    if out.exists() and not args.force:
+    if (out.exists() or out.is_symlink()) and not args.force:
         raise OutputExistsError(f"{out} exists: give --force to replace it")
     thickness = args.thickness
     if thickness is None and args.beam is not None:

@@ -228,12 +228,23 @@ def sample(
 # -- writers --------------------------------------------------------------------------------
 
 
-def _target(path: str | Path, force: bool) -> Path:
+def _target(path: str | Path, force: bool, create: bool = True) -> Path:
+    """The file to write: never a directory, an existing file (or any link, even a broken
+    one) only with ``force``, and never a hubbeam record (``maneuver.json``, the input of an
+    export); with ``create`` its missing parent directories are made."""
     p = Path(path)
     if p.is_dir():
         raise OutputExistsError(f"{p} is a directory: give a file name")
-    if p.exists() and not force:
+    if (p.exists() or p.is_symlink()) and not force:
         raise OutputExistsError(f"{p} exists: give --force (force=True) to replace it")
+    if p.name == "maneuver.json":
+        raise OutputExistsError(
+            f"{p}: an export never replaces a maneuver record; give another file name"
+        )
+    if p.parent.exists() and not p.parent.is_dir():
+        raise OutputExistsError(f"{p.parent} is a file, not a directory: cannot write {p.name}")
+    if create:
+        p.parent.mkdir(parents=True, exist_ok=True)
     return p
 
 
@@ -368,7 +379,7 @@ def export(
     """Sample ``plan`` at ``rate`` (:func:`sample`) and write it to ``path`` in ``format``."""
     if format not in FORMATS:
         raise ValueError(f"format must be one of {', '.join(FORMATS)}, got {format!r}")
-    _target(path, force)  # refuse before sampling
+    _target(path, force, create=False)  # refuse before sampling
     samples = sample(plan, rate, hold, thickness=thickness, gauge=gauge, progress=progress)
     _WRITERS[format](path, samples, force=force)
     return samples
