@@ -562,3 +562,23 @@ def test_shapes_reject_positions_outside_the_beam():
         beam.shapes(3, [0.0, 2.5])
     with pytest.raises(ValueError, match="x"):
         beam.shapes(3, [np.nan])
+
+
+@pytest.mark.parametrize("length", [1e-110, 1e-150, 1e-200])
+def test_lengths_whose_mass_underflows_are_refused_naming_length(length):
+    # rho length^3 underflows to zero below l ~ 1e-108: the tip ratios would divide by it
+    with pytest.raises(ValueError, match=r"length=.*below float64's normal range"):
+        Beam(length=length, EI=18.4, rho=0.54, offset=0.04, hub_inertia=0.1)
+    with pytest.raises(ValueError, match="length"):
+        Beam(length=length, EI=18.4, rho=0.54, tip_mass=0.1)
+
+
+@pytest.mark.parametrize("length", [1e-80, 1e100])
+def test_modes_whose_eigenvalues_leave_float64_are_refused_naming_length(length):
+    import warnings
+
+    beam = Beam(length=length, EI=1e-100, rho=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning on the way to the error
+        with pytest.raises(ValueError, match=r"length=.*eigenvalues"):
+            beam.modes(3)

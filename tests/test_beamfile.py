@@ -144,3 +144,30 @@ def test_tip_body_damping_and_friction_keys(tmp_path):
         p.write_text(f"length = 1.0\nEI = 2.0\nrho = 0.5\nhub_inertia = 0.1\n{bad}\n")
         with pytest.raises(BeamFileError, match=key):
             load_beam(p)
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "two\nlines",
+        "nul\x00 bell\x07 esc\x1b del\x7f cr\r",
+        'all at once: tab \t quote " backslash \\ newline \n unicode é ✓',
+    ],
+)
+def test_beam_to_toml_escapes_every_character_toml_requires(tmp_path, name):
+    import tomllib
+
+    beam = Beam(length=1.0, EI=2.0, rho=0.5, hub_inertia=0.1, name=name)
+    text = beam_to_toml(beam)
+    assert "\n" not in text.splitlines()[0]
+    assert tomllib.loads(text)["name"] == name  # was invalid TOML for a newline
+    if not any(c in name for c in "/\\\0"):  # names load_beam accepts (directory names)
+        assert load_beam(write(tmp_path, text)).name == name
+
+
+def test_beam_to_toml_and_load_beam_refuse_arguments_of_the_wrong_type():
+    with pytest.raises(TypeError, match=r"^beam must be a hubbeam\.Beam, got NoneType"):
+        beam_to_toml(None)
+    for bad in (None, 5):
+        with pytest.raises(TypeError, match=f"^path must be .*got {type(bad).__name__}"):
+            load_beam(bad)

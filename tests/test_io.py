@@ -824,3 +824,52 @@ def test_writing_a_record_neither_simulates_nor_plans(monkeypatch, tmp_path):
     write_json(tmp_path / "maneuver.json", doc)
     write_trajectory(tmp_path / "t.csv", s)
     assert json.loads((tmp_path / "maneuver.json").read_text())["schema"] == SCHEMA
+
+
+# -- argument types, non-finite times and repeated JSON keys ------------------------------
+
+
+def test_readers_refuse_arguments_of_the_wrong_type_naming_them(tmp_path, model):
+    p = state_file(tmp_path, {"angle": 1.0})
+    with pytest.raises(TypeError, match=r"^model must be a hubbeam\.HubBeam, got NoneType"):
+        read_state(p, None)
+    for bad in (None, 5):
+        with pytest.raises(TypeError, match=f"^path must be .*got {type(bad).__name__}"):
+            read_state(bad, model)
+        with pytest.raises(TypeError, match=f"^path must be .*got {type(bad).__name__}"):
+            read_maneuver(bad)
+        with pytest.raises(TypeError, match=f"^path must be .*got {type(bad).__name__}"):
+            read_trajectory(bad)
+
+
+@pytest.mark.parametrize("bad", ["nan", "inf", "-inf"])
+def test_read_trajectory_refuses_non_finite_times(tmp_path, bad):
+    s = sample_maneuver(fake_maneuver(n_modes=2), n=11)
+    p = tmp_path / "trajectory.csv"
+    write_trajectory(p, s)
+    lines = p.read_text().splitlines()
+    row = lines[4].split(",")
+    lines[4] = ",".join([bad, *row[1:]])
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputFileError, match=rf"^{re.escape(str(p))}: column 't' .*finite"):
+        read_trajectory(p)
+
+
+def test_state_files_with_a_repeated_key_are_refused(tmp_path, model):
+    p = tmp_path / "state.json"
+    p.write_text('{"angle": 1, "angle": 2}')  # json.loads would keep the last silently
+    with pytest.raises(InputFileError, match=rf"^{re.escape(str(p))}: duplicate key 'angle'"):
+        read_state(p, model)
+    p.write_text('{"profile": {"positions": [0, 1], "deflection": [0, 0], "positions": [0]}}')
+    with pytest.raises(InputFileError, match="duplicate key 'positions'"):
+        read_state(p, model)
+
+
+def test_maneuver_files_with_a_repeated_key_are_refused(tmp_path):
+    doc, _ = document(fake_maneuver())
+    p = tmp_path / "maneuver.json"
+    write_json(p, doc)
+    text = p.read_text()
+    p.write_text(text.replace("{", '{"schema": "other", ', 1))  # the genuine value comes last
+    with pytest.raises(InputFileError, match=rf"^{re.escape(str(p))}: duplicate key 'schema'"):
+        read_maneuver(p)

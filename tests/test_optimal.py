@@ -472,3 +472,20 @@ def test_a_numerical_failure_without_limits_says_so(monkeypatch):
     with pytest.raises(InfeasibleError, match="failed numerically with no limit set") as err:
         rest_to_rest(model, 1.0, 2.0, trajectory=fam)
     assert err.value.limits == ()
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "robust",
+        "max_residual_energy",
+        "max_acceleration",
+        "max_torque",
+        "max_root_moment",
+        "max_tip_deflection",
+    ],
+)
+def test_integers_beyond_float64_are_refused_naming_the_option(name):
+    # float(10**400) raised an OverflowError that named nothing (Beam names it already)
+    with pytest.raises(ValueError, match=rf"^{name} is beyond float64's range"):
+        Optimal(**{name: 10**400})

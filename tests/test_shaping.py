@@ -187,3 +187,20 @@ def test_selected_modes_only():
     assert s.n_impulses == 2
     assert s.shaper_length == pytest.approx(math.pi / model.omega[1])
     assert np.allclose(s.shaped_frequencies, [model.omega[1]])
+
+
+def test_start_times_float64_cannot_resolve_are_refused_naming_t0():
+    # at t0 = 1e16 the plan ended at [-0.25, -0.75] instead of [1, 0]; at 1e300, t1 == t0
+    model = HubBeam(ARM, 3)
+    s = shaped_rest_to_rest(model, 1.0, 2.0, t0=1e9)  # resolvable: still reaches the target
+    assert np.allclose(s.state(s.t1)[:2], [1.0, 0.0], rtol=0, atol=1e-6)
+    for t0 in (1e12, 1e16, 1e300, -1e300, 1.7e308):
+        with pytest.raises(ValueError, match=r"t0=.*too far from 0"):
+            shaped_rest_to_rest(model, 1.0, 2.0, t0=t0)
+
+
+@pytest.mark.parametrize("duration", [1e151, 1e300])
+def test_durations_beyond_float64_are_refused_naming_duration(duration):
+    model = HubBeam(ARM, 3)
+    with pytest.raises(ValueError, match="duration must be at most"):
+        shaped_rest_to_rest(model, 1.0, duration)

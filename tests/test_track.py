@@ -201,3 +201,29 @@ def test_nonlinear_field_is_checked():
     assert Truth().nonlinear is False
     with pytest.raises(TypeError, match="nonlinear"):
         Truth(nonlinear="yes")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "name"),
+    [
+        ({"seed": -1}, ValueError, "seed"),
+        ({"seed": 1.5}, ValueError, "seed"),
+        ({"seed": "a"}, ValueError, "seed"),
+        ({"strain_noise": 1e300}, ValueError, "strain_noise"),
+        ({"thickness": 1e300}, ValueError, "thickness"),
+        ({"thickness": 1e-300}, ValueError, "thickness"),
+        ({"band": 1e300}, ValueError, "band"),
+        ({"window": 1e300}, ValueError, "window"),
+        ({"duration_after": 1e300}, ValueError, "duration_after"),
+        ({"truth": Truth(modes=2)}, ValueError, "truth"),
+        ({"margins": "no"}, TypeError, "margins"),
+        ({"progress": 5}, TypeError, "progress"),
+        ({"sensors": 5}, TypeError, "sensors"),
+    ],
+)
+def test_every_argument_is_checked_and_named(plan, kwargs, error, name):
+    # each of these reached numpy (SeedSequence, OverflowError, "Maximum allowed size
+    # exceeded", a broadcast error) or was taken silently
+    with pytest.raises(error, match=rf"^{name}") as err:
+        track(plan, **({"truth": Truth(modes=6), "margins": False} | kwargs))
+    assert "Traceback" not in str(err.value)

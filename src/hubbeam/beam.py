@@ -32,6 +32,10 @@ from . import _validate as v
 
 __all__ = ["Beam", "Modes", "lab_arm", "rotary_flexible_link"]
 
+#: Smallest normal float64: a beam's mass ``rho l`` and ``rho l^3`` must be at least this,
+#: so that the tip ratios (and everything divided by them) stay finite and exact.
+_NORMAL_MIN = float(np.finfo(float).tiny)
+
 
 def _roots(n: int) -> np.ndarray:
     """First ``n`` positive roots of ``cos B cosh B = -1``, to float64 accuracy.
@@ -194,6 +198,16 @@ class Beam:
                 f"length={self.length!r} and offset={self.offset!r} give a beam inertia "
                 "outside float64; use SI units of ordinary size"
             )
+        l3 = self.length * self.length * self.length
+        for what, value in (
+            ("rho length", self.rho * self.length),
+            ("rho length^3", self.rho * l3),
+        ):
+            if not value >= _NORMAL_MIN:  # the tip ratios divide by both
+                raise ValueError(
+                    f"length={self.length!r} (with rho={self.rho!r}) gives {what} = {value:.3g}, "
+                    "below float64's normal range; use SI units of ordinary size"
+                )
         if not isinstance(self.name, str) or not self.name.strip():
             raise ValueError(f"name must be a non-empty string, got {self.name!r}")
         object.__setattr__(self, "tip_mass", v.nonnegative_float("tip_mass", self.tip_mass))
@@ -462,6 +476,7 @@ class Beam:
             curvature = 2.0 * a * k**2 * scale
             with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
                 omega = self.wave_speed * k**2
+                eigenvalues = k**4
                 coupling = -(2.0 * a / k**2 - 2.0 * self.offset * bb / k) * scale
         else:
             B = _roots(n)
@@ -473,20 +488,25 @@ class Beam:
             curvature = 2.0 * k**2 / math.sqrt(l)
             with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
                 omega = self.wave_speed * k**2
+                eigenvalues = k**4
                 coupling = self._coupling(B)
         if not (
-            np.all(np.isfinite(omega)) and np.all(omega > 0) and np.all(np.isfinite(coupling))
+            np.all(np.isfinite(omega))
+            and np.all(omega > 0)
+            and np.all(np.isfinite(coupling))
+            and np.all(np.isfinite(eigenvalues))
+            and np.all(eigenvalues > 0)
         ):
             raise ValueError(
                 f"the parameters of this beam (length={self.length!r}, EI={self.EI!r}, "
-                f"rho={self.rho!r}) give frequencies or couplings outside float64 for {n} "
-                "modes; use SI units of ordinary size"
+                f"rho={self.rho!r}) give frequencies, eigenvalues (B_j/length)^4 or "
+                f"couplings outside float64 for {n} modes; use SI units of ordinary size"
             )
         return Modes(
             beam=self,
             roots=B,
             wavenumbers=k,
-            eigenvalues=k**4,
+            eigenvalues=eigenvalues,
             frequencies=omega,
             coupling=coupling,
             sigma=sigma,

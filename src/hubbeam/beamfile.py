@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 import tomllib
 from collections.abc import Mapping
 from importlib import resources
@@ -110,7 +111,11 @@ def load_beam(path: str | Path) -> Beam:
     BeamFileError
         If the file is missing, is not valid TOML, or does not describe a valid beam; the
         message names the file and the key.
+    TypeError
+        If ``path`` is not a path.
     """
+    if isinstance(path, bytes) or not isinstance(path, str | os.PathLike):
+        raise TypeError(f"path must be a str or a path-like object, got {type(path).__name__}")
     p = Path(path)
     try:
         raw = p.read_bytes()
@@ -270,9 +275,13 @@ def beam_to_toml(beam: Beam) -> str:
 
     Raises
     ------
+    TypeError
+        If ``beam`` is not a :class:`Beam`.
     ValueError
         If the beam has no hub inertia (beam files require it).
     """
+    if not isinstance(beam, Beam):
+        raise TypeError(f"beam must be a hubbeam.Beam, got {type(beam).__name__}")
     if beam.hub_inertia is None:
         raise ValueError("beam files need hub_inertia; this beam has none")
     lines = [
@@ -298,6 +307,22 @@ def beam_to_toml(beam: Beam) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The short escapes of a TOML basic string that :func:`_toml_string` writes.
+_TOML_ESCAPES = {'"': '\\"', "\\": "\\\\", "\n": "\\n", "\t": "\\t"}
+
+
 def _toml_string(s: str) -> str:
-    escaped = s.replace("\\", "\\\\").replace('"', '\\"')
-    return f'"{escaped}"'
+    """``s`` as a TOML basic string that reads back as ``s``.
+
+    Quotation marks, backslashes, newlines and tabs get their short escapes, every other
+    control character (U+0000 to U+001F, U+007F) ``\\uXXXX``, as TOML requires.
+    """
+    out = []
+    for ch in s:
+        if ch in _TOML_ESCAPES:
+            out.append(_TOML_ESCAPES[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'

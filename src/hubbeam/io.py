@@ -396,7 +396,7 @@ def listed_output_files(directory: str | Path) -> set[str] | None:
     try:
         if record.stat().st_size > MAX_JSON_BYTES:
             return None
-        doc = json.loads(record.read_text(encoding="utf-8"))
+        doc = json.loads(record.read_text(encoding="utf-8"), object_pairs_hook=_unique_keys)
     except (OSError, UnicodeDecodeError, ValueError, RecursionError):
         return None
     if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
@@ -553,9 +553,12 @@ def read_trajectory(path: str | Path) -> Samples:
     Raises
     ------
     InputFileError
-        If the file is missing or its columns are not those of a trajectory.
+        If the file is missing, its columns are not those of a trajectory, or a time is
+        not finite.
+    TypeError
+        If ``path`` is not a path.
     """
-    p = Path(path)
+    p = _path_argument("path", path)
     try:
         with p.open(encoding="utf-8") as fh:
             header = fh.readline().strip().split(",")
@@ -566,6 +569,12 @@ def read_trajectory(path: str | Path) -> Samples:
     if header != trajectory_columns(n) or data.shape[1] != len(header):
         raise InputFileError(f"{p}: not a hubbeam trajectory (columns {header[:8]}...)")
     c = data.T
+    bad = np.flatnonzero(~np.isfinite(c[0]))
+    if bad.size:
+        raise InputFileError(
+            f"{p}: column 't' must hold finite times, got {float(c[0][bad[0]])!r} in data row "
+            f"{int(bad[0]) + 1}"
+        )
     return Samples(*c[:7], q=c[7 : 7 + n], qdot=c[7 + n :])
 
 
@@ -963,8 +972,10 @@ def read_maneuver(path: str | Path) -> ManeuverRecord:
         ``t1 - t0``, the verified error exceeds ``rtol``, ...) or names an unknown
         trajectory family, or sizes beyond what ``hubbeam slew`` accepts. The message names
         the file and the field.
+    TypeError
+        If ``path`` is not a path.
     """
-    p = Path(path)
+    p = _path_argument("path", path)
     if p.is_dir():
         p = p / "maneuver.json"
     doc = _load_json(p)
@@ -1346,13 +1357,32 @@ def _load_json(p: Path) -> Any:
     if len(text) > MAX_JSON_BYTES:
         raise InputFileError(f"{p}: larger than {MAX_JSON_BYTES} bytes; not a hubbeam file")
     try:
-        return json.loads(text, parse_int=_json_int)
+        return json.loads(text, parse_int=_json_int, object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as exc:
         raise InputFileError(f"{p}: invalid JSON: {exc}") from None
     except RecursionError:
         raise InputFileError(f"{p}: nested too deeply to be a hubbeam file") from None
-    except ValueError as exc:  # from _json_int
+    except ValueError as exc:  # from _json_int or _unique_keys
         raise InputFileError(f"{p}: {exc}") from None
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object as a dict, refusing a repeated key (``json`` would keep the last)."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"duplicate key {key!r} in a JSON object")
+        out[key] = value
+    return out
+
+
+def _path_argument(name: str, value: object) -> Path:
+    """``value`` as a Path, or a ``TypeError`` naming ``name`` (None, numbers, ...)."""
+    if isinstance(value, bytes) or not isinstance(value, str | os.PathLike):
+        raise TypeError(f"{name} must be a str or a path-like object, got {type(value).__name__}")
+    if isinstance(value, str) and not value.strip():
+        raise ValueError(f"{name} must name a file, got an empty string")
+    return Path(value)
 
 
 def _json_int(text: str) -> int:
@@ -1387,9 +1417,14 @@ def read_state(path: str | Path, model: HubBeam) -> np.ndarray:
     Raises
     ------
     InputFileError
-        Naming the file and the key, for unknown keys, wrong types, or conflicts.
+        Naming the file and the key, for unknown keys, repeated keys, wrong types, or
+        conflicts.
+    TypeError
+        If ``path`` is not a path or ``model`` not a :class:`HubBeam`.
     """
-    p = Path(path)
+    p = _path_argument("path", path)
+    if not isinstance(model, HubBeam):
+        raise TypeError(f"model must be a hubbeam.HubBeam, got {type(model).__name__}")
     doc = _load_json(p)
     if not isinstance(doc, dict):
         raise InputFileError(f"{p}: a state file must hold a JSON object")

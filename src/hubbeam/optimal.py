@@ -48,6 +48,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from . import _validate as val
 from . import bernstein as bz
 from . import flat
 from .model import HubBeam
@@ -459,7 +460,8 @@ def _opt_float(name: str, value, upper: float | None = None) -> float | None:
         return None
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         raise ValueError(f"{name} must be a positive number or None, got {value!r}")
-    v = float(value)
+    # real_float names the parameter of an integer beyond float64's range (10**400)
+    v = val.real_float(name, value) if isinstance(value, int | np.integer) else float(value)
     if not (math.isfinite(v) and v > 0.0) or (upper is not None and not v < upper):
         rng = f"in (0, {upper:g})" if upper is not None else "positive and finite"
         raise ValueError(f"{name} must be {rng}, got {value!r}")

@@ -55,6 +55,14 @@ __all__ = [
 
 #: The rigid-body rest-to-rest base profiles that :func:`shaped_rest_to_rest` accepts.
 PROFILES = ("bang-bang", "smooth")
+#: Longest rigid-body profile [s] :func:`shaped_rest_to_rest` accepts (its level
+#: ``4 Theta / D^2`` must stay within float64).
+MAX_DURATION = 1e150
+#: Largest rounding of the break points (the spacing of float64 at ``t0`` and ``t1``),
+#: relative to the profile's duration, that :func:`shaped_rest_to_rest` accepts: the rigid
+#: body misses the angle by about as much (measured: 4e-5 at ``t0 = 1e12`` s for a 2 s
+#: profile), and nothing verifies the plan.
+TIME_RESOLUTION = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -341,9 +349,12 @@ def shaped_rest_to_rest(
     angle : float
         Rotation [rad] (reached exactly: the impulses sum to one).
     duration : float
-        Duration of the rigid-body profile before shaping, > 0 [s].
+        Duration of the rigid-body profile before shaping, > 0 [s] (the slowest mode must
+        turn by at least :data:`hubbeam._validate.MIN_PHASE` in it) and at most
+        :data:`MAX_DURATION`.
     t0 : float
-        Start time [s].
+        Start time [s]. float64 must resolve the maneuver's absolute times to
+        :data:`TIME_RESOLUTION` of ``duration`` (``|t0|`` up to about ``4e9 duration``).
     shaper : {"zv", "zvd", "none"} or Shaper
         One shaper of this kind per shaped mode, convolved; or a ready impulse train.
     modes : iterable of int, optional
@@ -369,6 +380,11 @@ def shaped_rest_to_rest(
     theta = val.real_float("angle", angle)
     D = val.positive_float("duration", duration)
     val.plan_duration(model.omega, 0.0, D, "duration")
+    if not D <= MAX_DURATION:
+        raise ValueError(
+            f"duration must be at most {MAX_DURATION:g} s (the duration^2 of the profile's "
+            f"level 4 angle / duration^2 would overflow float64), got {duration!r}"
+        )
     if not abs(theta) <= 1e150:
         raise ValueError(f"angle must be at most 1e150 rad in size, got {angle!r}")
     t0 = val.real_float("t0", t0)
@@ -397,6 +413,7 @@ def shaped_rest_to_rest(
         raise ValueError(f"shaper must be 'zv', 'zvd', 'none' or a Shaper, got {shaper!r}")
     A, ti = train.amplitudes, train.times - train.times[0]
     L = float(ti[-1])
+    t1 = _end_time(model, t0, D, L)
     if profile == "bang-bang":
         c = 4.0 * theta / D**2
         b = np.concatenate((ti, ti + 0.5 * D, ti + D))
@@ -435,7 +452,7 @@ def shaped_rest_to_rest(
         x0=x0,
         x1=x1,
         t0=t0,
-        t1=t0 + D + L,
+        t1=t1,
         angle=theta,
         duration=D,
         shaper_length=L,
@@ -453,6 +470,31 @@ def shaped_rest_to_rest(
     object.__setattr__(ctrl, "peak_control", peak)
     object.__setattr__(ctrl, "control_energy", energy)
     return ctrl
+
+
+def _end_time(model: HubBeam, t0: float, D: float, L: float) -> float:
+    """``t1 = t0 + D + L``, refused (naming ``t0``) unless float64 resolves the break points.
+
+    The plan is not verified: its break points ``t0 + t_i + {0, D/2, D}`` are absolute
+    times, each rounded to the spacing of float64 at ``max(|t0|, |t1|)``, and the rigid
+    body misses the angle by about that spacing over ``D``. It must stay within
+    :data:`TIME_RESOLUTION`; then :func:`hubbeam._validate.plan_duration` checks the whole
+    maneuver as :func:`hubbeam.steer` does.
+    """
+    t1 = t0 + D + L
+    if not math.isfinite(t1):
+        raise ValueError(f"t0 + duration + shaper_length is beyond float64's range (t0={t0!r})")
+    spacing = float(np.spacing(max(abs(t0), abs(t1))))
+    if not spacing <= TIME_RESOLUTION * D:
+        raise ValueError(
+            f"t0={t0!r} (and t1 = t0 + duration + shaper_length = {t1!r}) is too far from 0 "
+            f"against duration={D:g} s: float64 resolves absolute times there only to "
+            f"{spacing:.1e} s, which would move the break points of this "
+            f"unverified plan by {spacing / D:.1e} of the duration (at most "
+            f"{TIME_RESOLUTION:g}); measure time from a nearer origin"
+        )
+    val.plan_duration(model.omega, t0, t1, "duration + shaper_length")
+    return t1
 
 
 def _smooth_stats(ctrl: ShapedControl) -> tuple[float, float]:

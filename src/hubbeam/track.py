@@ -67,6 +67,16 @@ ENERGY_WEIGHT = 10.0
 PROCESS_NOISE = 0.05
 STRAIN_TRUST = 30.0
 
+#: Most loop samples a run may take (``(t1 - t0 + duration_after) rate``): each is a step of
+#: a Python loop on the full truth state, stored for the report, and there are two runs.
+MAX_STEPS = 2_000_000
+#: Largest ``strain_noise`` (relative to the plan's peak strain): a gauge a million times
+#: noisier than what it measures carries no information (leave it out of ``sensors``).
+MAX_STRAIN_NOISE = 1e6
+#: Thinnest section ``thickness`` accepted, relative to the beam's length (thinner ones make
+#: the observer's strain units unresolvable in float64).
+MIN_THICKNESS = 1e-9
+
 
 @dataclass(frozen=True)
 class Truth:
@@ -238,7 +248,8 @@ def track(
     maneuver : hubbeam.plan.Plan
         The plan (the feedforward), on a model built from a Beam with a hub inertia.
     truth : Truth or HubBeam, optional
-        The arm simulated (default ``Truth()``: 60 modes, nominal stiffness).
+        The arm simulated (default ``Truth()``: 60 modes, nominal stiffness); at least as
+        many modes as the plan's model.
     rate : float
         Loop rate [Hz] (default 1000).
     sensors : tuple of str
@@ -248,23 +259,33 @@ def track(
     counts : int
         Encoder counts per turn (default 4096).
     strain_noise : float
-        Standard deviation of the strain reading, relative to the plan's peak strain.
+        Standard deviation of the strain reading, relative to the plan's peak strain; at
+        most :data:`MAX_STRAIN_NOISE`.
     thickness : float, optional
         Section thickness [m], to report the strain itself (default: curvature units; the
-        loop is the same).
+        loop is the same); between :data:`MIN_THICKNESS` and 1 times the beam's length.
     max_torque : float, optional
         Torque saturation [N m].
     band, window : float
-        Settling band of the tip error [m] (default 1 mm) and the time after ``t1`` by which
-        it should be met [s] (default 0.5).
+        Settling band of the tip error [m] (default 1 mm; at most the arm's reach
+        ``length + offset``) and the time after ``t1`` by which it should be met [s]
+        (default 0.5).
     duration_after : float
-        How long the run continues after ``t1`` [s] (at least ``window``; default 1).
+        How long the run continues after ``t1`` [s] (at least ``window``; default 1). The
+        whole run may take at most :data:`MAX_STEPS` steps of the loop.
     seed : int
-        Seed of the strain noise.
+        Seed of the strain noise, ``0 <= seed < 2**128``.
     margins : bool
         Compute the loop's stability margins (needs python-control).
     progress : callable, optional
         ``progress(fraction, label)``.
+
+    Raises
+    ------
+    ValueError
+        For bad arguments; the message names the parameter.
+    TypeError
+        For ``truth``, ``margins``, ``progress`` or ``sensors`` of the wrong type.
     """
     from scipy.linalg import solve_discrete_are
 
@@ -277,17 +298,58 @@ def track(
         raise ValueError("track needs a model built from a Beam with a hub inertia")
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
-    sensors = tuple(sensors)
+    if isinstance(sensors, str):
+        raise ValueError(f"sensors must be a tuple of names among {SENSORS}, got {sensors!r}")
+    try:
+        sensors = tuple(sensors)
+    except TypeError:
+        raise TypeError(
+            f"sensors must be a tuple of names among {SENSORS}, got {type(sensors).__name__}"
+        ) from None
     if not sensors or any(s not in SENSORS for s in sensors) or len(set(sensors)) < len(sensors):
         raise ValueError(f"sensors must be distinct names among {SENSORS}, got {sensors!r}")
     hz = val.positive_float("rate", rate)
     n_counts = val.count("counts", counts, minimum=2, maximum=2**40)
     noise = val.nonnegative_float("strain_noise", strain_noise)
+    if not noise <= MAX_STRAIN_NOISE:
+        raise ValueError(
+            f"strain_noise must be at most {MAX_STRAIN_NOISE:g} (relative to the plan's peak "
+            f"strain: such a gauge carries no information; leave 'root_strain' out of "
+            f"sensors), got {strain_noise!r}"
+        )
+    lt = model.beam.length + model.beam.offset
     band = val.positive_float("band", band)
+    if not band <= lt:
+        raise ValueError(
+            f"band must be at most the arm's reach length + offset = {lt:g} m (a wider band "
+            f"on the tip's position bounds nothing), got {band!r}"
+        )
     window = val.positive_float("window", window)
     after = max(val.positive_float("duration_after", duration_after), window)
+    steps = (maneuver.t1 - maneuver.t0 + after) * hz
+    if not steps <= MAX_STEPS:
+        name = "window" if window > duration_after else "duration_after"
+        name = "rate" if (maneuver.t1 - maneuver.t0) * hz > MAX_STEPS else name
+        raise ValueError(
+            f"{name}: a plan of {maneuver.t1 - maneuver.t0:g} s and {after:g} s after it "
+            f"(max(window, duration_after)) at rate={hz:g} Hz need {steps:.3g} loop steps, "
+            f"more than {MAX_STEPS} (each a step of the truth, stored for the report); "
+            "shorten window or duration_after, or lower the rate"
+        )
     h = 1.0 if thickness is None else val.positive_float("thickness", thickness)
+    length = model.beam.length
+    if thickness is not None and not MIN_THICKNESS * length <= h <= length:
+        raise ValueError(
+            f"thickness must lie in [{MIN_THICKNESS:g}, 1] times the beam's length "
+            f"{length:g} m (an Euler-Bernoulli section is thin against the length, and "
+            f"thinner ones leave the observer's strain units unresolvable), got {thickness!r}"
+        )
     sat = None if max_torque is None else val.positive_float("max_torque", max_torque)
+    seed = val.count("seed", seed, minimum=0, maximum=2**128 - 1)
+    if not isinstance(margins, (bool, np.bool_)):
+        raise TypeError(f"margins must be True or False, got {margins!r}")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be a callable or None, got {type(progress).__name__}")
     if truth is None:
         truth = Truth()
     nonlinear = False
@@ -301,6 +363,11 @@ def track(
             raise ValueError("truth must be built from a Beam with a hub inertia")
     else:
         raise TypeError(f"truth must be a hubbeam.track.Truth or a HubBeam, got {type(truth)}")
+    if true.n_modes < model.n_modes:
+        raise ValueError(
+            f"truth must have at least as many modes as the plan's model ({model.n_modes}), "
+            f"got {true.n_modes}"
+        )
 
     dt = 1.0 / hz
     t1 = maneuver.t1
@@ -315,7 +382,6 @@ def track(
     # nominal torque-driven model, its sensors and the loop
     phi, gam, _ = discretize(model, dt)
     gam = gam[:, None]
-    lt = model.beam.length + model.beam.offset
     n = model.n_states
     c_tip = np.zeros(n)
     c_tip[0] = lt
