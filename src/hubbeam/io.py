@@ -353,9 +353,8 @@ def check_output_directory(path: str | Path, force: bool = False) -> None:
     if CHECKSUMS in entries:
         changed = _not_as_written(target, entries)
         if changed:
-            shown = ", ".join(changed[:10]) + (", ..." if len(changed) > 10 else "")
             raise OutputExistsError(
-                f"{target} is not the hubbeam output its {CHECKSUMS} lists ({shown}); "
+                f"{target} is not the hubbeam output its {CHECKSUMS} lists ({_listing(changed)}); "
                 "--force replaces only an unmodified earlier output: move your files or "
                 "choose another --out"
             )
@@ -373,12 +372,16 @@ def check_output_directory(path: str | Path, force: bool = False) -> None:
         if name not in allowed or (target / name).is_symlink() or not (target / name).is_file()
     ]
     if foreign:
-        shown = ", ".join(foreign[:10]) + (", ..." if len(foreign) > 10 else "")
         raise OutputExistsError(
-            f"{target} holds files that are not part of its hubbeam output ({shown}); "
+            f"{target} holds files that are not part of its hubbeam output ({_listing(foreign)}); "
             "--force replaces only an unmodified earlier output: move them or choose "
             "another --out"
         )
+
+
+def _listing(names: list[str]) -> str:
+    """The first ten of ``names``, comma-separated (``...`` for the rest)."""
+    return ", ".join(names[:10]) + (", ..." if len(names) > 10 else "")
 
 
 def listed_output_files(directory: str | Path) -> set[str] | None:
