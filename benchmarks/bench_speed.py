@@ -1,8 +1,8 @@
 """Speed of planning, verification and evaluation, as ratios against baselines in the same run.
 
 Run ``python3 benchmarks/bench_speed.py`` (a few minutes; ``--quick`` for fewer sizes).
-BLAS runs on one thread. Every figure is the minimum over a few repeats, and every claim is
-a ratio of minima measured in this run:
+BLAS runs on one thread. Every figure is the minimum over repeats (40 for calls below 5 ms),
+and every claim is a ratio of minima measured in this run:
 
 - plans (rest-to-rest, vibrating start; verification included) against the controllability
   Gramian by Van Loan's block exponential and a solve (scipy ``expm`` then
@@ -74,6 +74,10 @@ def vibrating(model: HubBeam) -> np.ndarray:
 
 
 def repeats(seconds: float) -> int:
+    """Repeats for a call of about ``seconds``: many for sub-millisecond calls, whose minimum
+    over a few runs still carries the machine's scheduling noise."""
+    if seconds < 0.005:
+        return 40
     return 5 if seconds < 0.05 else (3 if seconds < 1.0 else 1)
 
 
@@ -84,7 +88,7 @@ def plan_row(model, x0, x1, T, **kw):
     except PrecisionError as exc:
         return np.nan, np.nan, str(exc).split(";")[0]
     t_h, m = best_with_result(lambda: steer(model, x0, x1, 0.0, T, **kw), repeats(m.plan_time))
-    t_v = best(lambda: van_loan(model, x0, x1, T), 5)
+    t_v = best(lambda: van_loan(model, x0, x1, T), 40)
     return t_h, t_v, m
 
 
@@ -165,8 +169,8 @@ def synthesis_rows(ns, T: float = 1.0) -> None:
         x0, x1 = model.state(0.0), model.state(1.0)
         problem = Problem(model.omega, model.b, x0, x1, 0.0, T)
         fam = MinimalPolynomial()
-        t_s = best(lambda f=fam, p=problem: _in_backend("float64", f, p, "control"), 5)
-        t_v = best(lambda m=model, a=x0, b=x1: van_loan(m, a, b, T), 5)
+        t_s = best(lambda f=fam, p=problem: _in_backend("float64", f, p, "control"), 40)
+        t_v = best(lambda m=model, a=x0, b=x1: van_loan(m, a, b, T), 40)
         print(f"| {n} | {t_s * 1e3:.2f} | {t_v * 1e3:.2f} | {t_s / t_v:.2f} |", flush=True)
 
 
