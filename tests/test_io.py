@@ -180,22 +180,26 @@ def test_force_refuses_an_output_the_user_edited(tmp_path):
     while they are as written (a listed file removed is no loss), never once the user
     edited one, added one or changed the list itself."""
     out = tmp_path / "out"
+    files = {"trajectory": "trajectory.csv", "checksums": "checksums.sha256"}
+    doc = {k: {} for k in ("beam", "modal", "maneuver")}
+    doc.update(schema=SCHEMA, schema_version=SCHEMA_VERSION, files=files)
 
     def write():
         with output_directory(out, force=True) as tmp:
             (tmp / "trajectory.csv").write_text("t\n0\n")
-            (tmp / "maneuver.json").write_text("{}")
+            (tmp / "maneuver.json").write_text(json.dumps(doc))
 
     write()
     lines = (out / "checksums.sha256").read_text().splitlines()
     assert [ln.split("  ")[1] for ln in lines] == ["maneuver.json", "trajectory.csv"]
     write()  # unmodified: replaced
-    (out / "maneuver.json").unlink()
+    (out / "trajectory.csv").unlink()
     write()  # a listed file removed: replaced
     edits = {
         "trajectory.csv": lambda: (out / "trajectory.csv").write_text("t\n0\nmy edits\n"),
         "notes.txt": lambda: (out / "notes.txt").write_text("mine"),
         "checksums.sha256": lambda: (out / "checksums.sha256").write_text("not a list\n"),
+        "no checksums": lambda: (out / "checksums.sha256").unlink(),
     }
     for name, edit in edits.items():
         write()
@@ -208,6 +212,27 @@ def test_force_refuses_an_output_the_user_edited(tmp_path):
         assert _snapshot(out) == before, name
         shutil.rmtree(out)
     assert leftovers(tmp_path) == []
+
+
+def test_force_never_takes_a_users_checksummed_directory_for_an_output(tmp_path):
+    """A directory of the user's with its own checksums.sha256 (a release folder, a backup)
+    is no hubbeam output: without a hubbeam record --force refuses it, checksums or not
+    (found by a review session: it was replaced)."""
+    import hashlib
+
+    mine = tmp_path / "mydata"
+    mine.mkdir()
+    lines = []
+    for name, text in (("results.txt", "precious results"), ("thesis.tex", "draft")):
+        (mine / name).write_text(text)
+        lines.append(f"{hashlib.sha256(text.encode()).hexdigest()}  {name}\n")
+    (mine / "checksums.sha256").write_text("".join(lines))
+    before = _snapshot(mine)
+    with pytest.raises(OutputExistsError, match="not a hubbeam output"):
+        check_output_directory(mine, force=True)
+    with pytest.raises(OutputExistsError), output_directory(mine, force=True):
+        pytest.fail("entered")  # pragma: no cover
+    assert _snapshot(mine) == before
 
 
 def test_force_data_loss_reproduction(tmp_path, monkeypatch):

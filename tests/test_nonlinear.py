@@ -337,3 +337,19 @@ def test_nonlinear_checks_name_a_bad_plan_and_rate():
         nonlinear_check(1.0)
     with pytest.raises(ValueError, match="rate"):
         spinning_frequencies(MODEL, 1e300)
+
+
+def test_coulomb_friction_at_the_threshold_sticks_instead_of_looping():
+    """At breakaway the torque asked of the friction equals it: a slide of zero length
+    followed, over and over, until MAX_FRICTION_PHASES (found by a review session): a
+    constant torque of exactly f holds the hub, and a vibrating beam whose reaction hovers
+    at f ends with the hub at rest."""
+    arm = dataclasses.replace(lab_arm(), hub_friction=(0.0, 0.02))
+    model = HubBeam(arm, 1)
+    x = simulate_nonlinear(model, _constant(0.02), model.state(0.0), (0.0, 1.0))
+    assert np.all(x == 0.0)
+    model = HubBeam(dataclasses.replace(lab_arm(), hub_friction=(0.0, 0.002)), 2)
+    x0 = np.zeros(model.n_states)
+    x0[2] = 0.01
+    x = simulate_nonlinear(model, _constant(0.0), x0, (0.0, 30.0))
+    assert x[1] == 0.0 and np.all(np.isfinite(x))

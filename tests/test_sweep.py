@@ -296,6 +296,15 @@ def test_force_replaces_a_sweep_with_the_temporaries_of_a_killed_run(tmp_path):
     assert not list(out.glob(".*tmp*")) and not list((out / "batches").glob(".*"))
 
 
+def test_own_names_of_large_sweeps():
+    """Case and batch numbers grow past 4 and 6 digits: still the sweep's own names."""
+    from hubbeam.sweep import _OWN_ENTRIES, _batch_path
+
+    assert _OWN_ENTRIES["plans"].fullmatch("case-10000.pickle")
+    assert _OWN_ENTRIES["batches"].fullmatch(_batch_path(Path("o"), 10000, 1000000).name)
+    assert not _OWN_ENTRIES["batches"].fullmatch("case-1-batch-000001.parquet")
+
+
 def test_read_of_an_unfinished_sweep(tmp_path):
     path = _study(tmp_path, samples=4)
     out = tmp_path / "o"

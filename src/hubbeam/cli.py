@@ -37,6 +37,8 @@ from .beam import Beam, lab_arm
 from .beamfile import BeamFileError, beam_to_toml, load_beam
 from .errors import PrecisionError
 from .io import (
+    CHECKSUMS,
+    TRACK_SCHEMA,
     InputFileError,
     OutputExistsError,
     atomic_write_text,
@@ -816,6 +818,7 @@ def _finish(
         "beam": "beam.toml",
         "figures": dict(FIGURES),
         "animation": ANIMATION if animate else None,
+        "checksums": CHECKSUMS,
     }
     progress(0.45, "spillover on the truth model")
     spill = None
@@ -1411,7 +1414,7 @@ def _track(args: argparse.Namespace, progress: Progress) -> int:
     )
     r = result
     doc = {
-        "schema": "hubbeam.track",
+        "schema": TRACK_SCHEMA,
         "schema_version": 1,
         "version": __version__,
         "inputs": {k: v for k, v in vars(args).items() if k != "func"},
@@ -1437,7 +1440,8 @@ def _track(args: argparse.Namespace, progress: Progress) -> int:
             "margins": r.margins,
         },
         "files": {
-            "figures": {"tip_error": "tip_error.png", "tip_deflection": "tip_deflection.png"}
+            "figures": {"tip_error": "tip_error.png", "tip_deflection": "tip_deflection.png"},
+            "checksums": CHECKSUMS,
         },
     }
     title = (

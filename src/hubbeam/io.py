@@ -35,6 +35,8 @@ __all__ = [
     "CHECKSUMS",
     "SCHEMA",
     "SCHEMA_VERSION",
+    "TRACK_NAMES",
+    "TRACK_SCHEMA",
     "InputFileError",
     "ManeuverRecord",
     "OutputExistsError",
@@ -75,8 +77,13 @@ OUTPUT_NAMES = frozenset(
         "tip.png",
         "shapes.png",
         "beam.gif",
+        "checksums.sha256",
     }
 )
+#: Schema of the record ``hubbeam track`` writes (``track.json``), and the names such an
+#: output directory may hold.
+TRACK_SCHEMA = "hubbeam.track"
+TRACK_NAMES = frozenset({"track.json", "tip_error.png", "tip_deflection.png", "checksums.sha256"})
 #: Top-level fields every ``maneuver.json`` has.
 RECORD_FIELDS = ("schema", "schema_version", "beam", "modal", "maneuver", "files")
 
@@ -350,21 +357,12 @@ def check_output_directory(path: str | Path, force: bool = False) -> None:
     entries = sorted(p.name for p in target.iterdir())
     if not entries:
         return
-    if CHECKSUMS in entries:
-        changed = _not_as_written(target, entries)
-        if changed:
-            raise OutputExistsError(
-                f"{target} is not the hubbeam output its {CHECKSUMS} lists ({_listing(changed)}); "
-                "--force replaces only an unmodified earlier output: move your files or "
-                "choose another --out"
-            )
-        return
     allowed = listed_output_files(target)
     if allowed is None:
         raise OutputExistsError(
             f"{target} is not empty and is not a hubbeam output directory (no valid "
-            f"maneuver.json of schema '{SCHEMA}'); --force replaces only those: choose "
-            "another --out"
+            f"maneuver.json of schema '{SCHEMA}' or track.json of schema '{TRACK_SCHEMA}'); "
+            "--force replaces only those: choose another --out"
         )
     foreign = [
         name
@@ -377,6 +375,20 @@ def check_output_directory(path: str | Path, force: bool = False) -> None:
             "--force replaces only an unmodified earlier output: move them or choose "
             "another --out"
         )
+    if CHECKSUMS in allowed and CHECKSUMS not in entries:
+        raise OutputExistsError(
+            f"{target}: its record lists {CHECKSUMS}, which is gone, so whether its files were "
+            "modified cannot be told; --force replaces only an unmodified earlier output: "
+            "choose another --out"
+        )
+    if CHECKSUMS in entries:
+        changed = _not_as_written(target, entries)
+        if changed:
+            raise OutputExistsError(
+                f"{target} is not the hubbeam output its {CHECKSUMS} lists ({_listing(changed)}); "
+                "--force replaces only an unmodified earlier output: move your files or "
+                "choose another --out"
+            )
 
 
 def _listing(names: list[str]) -> str:
@@ -389,11 +401,27 @@ def listed_output_files(directory: str | Path) -> set[str] | None:
 
     The directory is an earlier output if its ``maneuver.json`` is a regular file holding a
     JSON object of schema :data:`SCHEMA` and version :data:`SCHEMA_VERSION` with a ``files``
-    block of plain file names, each one hubbeam writes (:data:`OUTPUT_NAMES`). The names
-    returned are ``maneuver.json`` and every name that
-    block lists (nested mappings such as ``figures`` included).
+    block of plain file names, each one hubbeam writes (:data:`OUTPUT_NAMES`); or, for the
+    output of ``hubbeam track``, if its ``track.json`` is such an object of schema
+    :data:`TRACK_SCHEMA` listing names of :data:`TRACK_NAMES`. The names returned are the
+    record's and every name its ``files`` block lists (nested mappings such as ``figures``
+    included).
     """
-    record = Path(directory) / "maneuver.json"
+    d = Path(directory)
+    doc = _record_document(d / "maneuver.json")
+    if doc is not None and doc.get("schema") == SCHEMA:
+        if doc.get("schema_version") != SCHEMA_VERSION or any(k not in doc for k in RECORD_FIELDS):
+            return None
+        return _listed_names(doc, "maneuver.json", OUTPUT_NAMES)
+    doc = _record_document(d / "track.json")
+    if doc is not None and doc.get("schema") == TRACK_SCHEMA and doc.get("schema_version") == 1:
+        return _listed_names(doc, "track.json", TRACK_NAMES)
+    return None
+
+
+def _record_document(record: Path) -> dict | None:
+    """The JSON object in the regular file ``record`` (not a link, not too large, no
+    repeated keys), or None."""
     if record.is_symlink() or not record.is_file():
         return None
     try:
@@ -402,13 +430,15 @@ def listed_output_files(directory: str | Path) -> set[str] | None:
         doc = json.loads(record.read_text(encoding="utf-8"), object_pairs_hook=_unique_keys)
     except (OSError, UnicodeDecodeError, ValueError, RecursionError):
         return None
-    if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
+    return doc if isinstance(doc, dict) else None
+
+
+def _listed_names(doc: dict, own: str, allowed: frozenset) -> set[str] | None:
+    """``own`` and the names of ``doc["files"]`` (nested), or None if one is not a plain
+    name of ``allowed`` (a tampered or foreign record)."""
+    if not isinstance(doc.get("files"), dict):
         return None
-    if doc.get("schema_version") != SCHEMA_VERSION or not isinstance(doc.get("files"), dict):
-        return None
-    if any(key not in doc for key in RECORD_FIELDS):
-        return None
-    names = {"maneuver.json"}
+    names = {own}
     pending: list[object] = list(doc["files"].values())
     while pending:
         item = pending.pop()
@@ -417,8 +447,8 @@ def listed_output_files(directory: str | Path) -> set[str] | None:
         if isinstance(item, dict):
             pending.extend(item.values())
             continue
-        if not isinstance(item, str) or not _plain_name(item) or item not in OUTPUT_NAMES:
-            return None  # a name hubbeam never writes: a tampered or foreign record
+        if not isinstance(item, str) or not _plain_name(item) or item not in allowed:
+            return None
         names.add(item)
     return names
 

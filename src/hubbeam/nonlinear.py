@@ -498,6 +498,11 @@ def _run(
 
 #: Most stick and slip phases of one Coulomb-friction integration (:func:`_stick_slip`).
 MAX_FRICTION_PHASES = 10_000
+#: A resting hub breaks away once the torque asked of its Coulomb friction exceeds ``f``
+#: by this share (``f (1 + FRICTION_MARGIN)``): at ``f`` exactly (a constant torque equal
+#: to it, a free vibration touching it) the hub would start a slide of zero length, over
+#: and over; the margin moves the breakaway torque by 1e-9 of ``f``.
+FRICTION_MARGIN = 1e-9
 
 
 def _stick_slip(rhs, y0, t0, t1, wmax, rtol, atol, at, rho, b, damp, w2, cf) -> np.ndarray:
@@ -507,24 +512,28 @@ def _stick_slip(rhs, y0, t0, t1, wmax, rtol, atol, at, rho, b, damp, w2, cf) -> 
     solver meets that jump at every step near rest (a plan ends at rest) and crawls. Here
     each phase is smooth: while the hub slides its friction has one sign, and the phase
     ends where ``theta'`` reaches 0 (an event); at rest the hub sticks while the friction
-    can hold it, ``|tau + rho b.q''_free| <= cf`` (the torque that keeps ``theta'' = 0``),
-    and breaks away (an event) in the direction of that torque once it cannot.
+    can hold it, ``|tau + rho b.q''_free| <= cf (1 + FRICTION_MARGIN)`` (the torque that
+    keeps ``theta'' = 0``), and breaks away (an event) in the direction of that torque once
+    it cannot. A slide that ends where it began (a tie at the threshold) is followed by a
+    stick phase.
     """
+    held = cf * (1.0 + FRICTION_MARGIN)
 
     def holding(t, y):  # the friction torque that keeps a resting hub at rest
         qq, qv = y[2 : 2 + len(b)], y[2 + len(b) :]
         return float(at(t)[0]) + rho * float(b @ (-damp * qv - w2 * qq))
 
     t, y = t0, np.array(y0, dtype=float)
+    stuck = False  # the last slide made no progress: stick
     for _ in range(MAX_FRICTION_PHASES):
         if t >= t1:
             return y
         side = float(np.sign(y[1]))
         if side == 0.0:
             need = holding(t, y)
-            if abs(need) <= cf:  # stick until the friction cannot hold the hub
-                up = lambda tt, yy: holding(tt, yy) - cf  # noqa: E731
-                down = lambda tt, yy: holding(tt, yy) + cf  # noqa: E731
+            if stuck or abs(need) <= held:  # stick until the friction cannot hold the hub
+                up = lambda tt, yy: holding(tt, yy) - held  # noqa: E731
+                down = lambda tt, yy: holding(tt, yy) + held  # noqa: E731
                 up.terminal, up.direction = True, 1.0
                 down.terminal, down.direction = True, -1.0
                 sol = _integrate(rhs(None), y, t, t1, wmax, rtol, atol, events=[up, down])
@@ -537,11 +546,13 @@ def _stick_slip(rhs, y0, t0, t1, wmax, rtol, atol, at, rho, b, damp, w2, cf) -> 
                 side = float(np.sign(need))
         stop = lambda tt, yy: yy[1]  # noqa: E731
         stop.terminal, stop.direction = True, -side
+        start = t
         sol = _integrate(rhs(side), y, t, t1, wmax, rtol, atol, events=[stop])
         t, y = float(sol.t[-1]), sol.y[:, -1].copy()
         if sol.status != 1:
             return y
         y[1] = 0.0  # at rest: stick or slide again, decided at the top
+        stuck = not t > start
     raise RuntimeError(
         f"the hub stopped and started more than {MAX_FRICTION_PHASES} times under Coulomb "
         "friction: the torque hovers at the friction level; check the plan's torque"

@@ -607,9 +607,9 @@ _OWN_FIGURES = (
 #: with the temporary names of :func:`hubbeam.io.atomic_path` that a killed run leaves.
 _TEMP = r"\.tmp-[0-9a-f]{8}"
 _OWN_ENTRIES = {
-    "plans": re.compile(rf"case-\d{{4}}\.pickle|\.case-\d{{4}}{_TEMP}\.pickle"),
+    "plans": re.compile(rf"case-\d{{4,}}\.pickle|\.case-\d{{4,}}{_TEMP}\.pickle"),
     "batches": re.compile(
-        rf"case-\d{{4}}-batch-\d{{6}}\.parquet|\.case-\d{{4}}-batch-\d{{6}}{_TEMP}\.parquet"
+        rf"case-\d{{4,}}-batch-\d{{6,}}\.parquet|\.case-\d{{4,}}-batch-\d{{6,}}{_TEMP}\.parquet"
     ),
 }
 
