@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -158,3 +160,20 @@ def data_scale(scale: float) -> None:
             f"x0 and x1 are too small to be steered in float64 (|x| = {scale:.1e} < 1e-150: "
             "relative errors would be measured in subnormal numbers); rescale the data"
         )
+
+
+def path_argument(name: str, value: object) -> Path:
+    """``value`` as a Path, or a ``TypeError`` naming ``name`` (None, numbers, bytes) or a
+    ``ValueError`` for an empty string."""
+    if isinstance(value, bytes) or not isinstance(value, str | os.PathLike):
+        raise TypeError(f"{name} must be a str or a path-like object, got {type(value).__name__}")
+    if isinstance(value, str) and not value.strip():
+        raise ValueError(f"{name} must name a file, got an empty string")
+    return Path(value)
+
+
+def flag(name: str, value: object) -> bool:
+    """``value`` as a bool, or a ``TypeError`` naming ``name`` (``"yes"`` or 1 is no flag)."""
+    if not isinstance(value, bool | np.bool_):
+        raise TypeError(f"{name} must be True or False, got {value!r}")
+    return bool(value)

@@ -40,12 +40,12 @@ from __future__ import annotations
 
 import difflib
 import math
-import os
 import tomllib
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 
+from . import _validate as v
 from .beam import Beam
 
 __all__ = [
@@ -114,9 +114,7 @@ def load_beam(path: str | Path) -> Beam:
     TypeError
         If ``path`` is not a path.
     """
-    if isinstance(path, bytes) or not isinstance(path, str | os.PathLike):
-        raise TypeError(f"path must be a str or a path-like object, got {type(path).__name__}")
-    p = Path(path)
+    p = v.path_argument("path", path)
     try:
         raw = p.read_bytes()
     except FileNotFoundError:

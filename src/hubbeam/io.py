@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _validate as val
 from .beam import Beam
 from .model import HubBeam
 
@@ -293,9 +294,9 @@ def write_checksums(directory: str | Path) -> Path:
 
 
 def _not_as_written(target: Path, entries: list[str]) -> list[str]:
-    """The entries of ``target`` that are not files its :data:`CHECKSUMS` lists, as listed:
-    not in the list, modified, or not regular files (a malformed list makes every entry
-    foreign). A listed file that is gone is no loss and not reported."""
+    """The entries of ``target`` (regular files, checked by the caller) that are not as its
+    :data:`CHECKSUMS` lists them: not in the list or modified (a malformed list makes every
+    entry foreign). A listed file that is gone is no loss and not reported."""
     listed: dict[str, str] = {}
     path = target / CHECKSUMS
     try:
@@ -310,12 +311,11 @@ def _not_as_written(target: Path, entries: list[str]) -> list[str]:
         return list(entries)
     bad = []
     for name in entries:
-        entry = target / name
         if name == CHECKSUMS:
             continue
-        if name not in listed or entry.is_symlink() or not entry.is_file():
+        if name not in listed:
             bad.append(name)
-        elif _sha256(entry) != listed[name]:
+        elif _sha256(target / name) != listed[name]:
             bad.append(f"{name} (modified)")
     return bad  # a listed file the user removed is no loss: it may be replaced
 
@@ -325,16 +325,16 @@ def check_output_directory(path: str | Path, force: bool = False) -> None:
 
     It may if it does not exist, or, with ``force``, if it is an empty directory or provably
     an earlier hubbeam output as hubbeam wrote it: a real directory (not a symbolic link)
-    holding exactly the regular files its :data:`CHECKSUMS` lists, each with the SHA-256
-    listed there (:func:`output_directory` writes it), so that a file the user edited,
-    added or removed makes it refuse. An output written before checksums were kept is
-    recognized by its ``maneuver.json``: a valid record of this schema, beside nothing but
-    the regular files the record lists (:func:`listed_output_files`; edits inside those
-    files cannot be seen there). Anything else (a user's file beside a ``maneuver.json``, a
-    ``maneuver.json`` that is not JSON or belongs to another program, a subdirectory, a
-    link) is refused, naming the foreign entries. Even with ``force``, a directory holding
-    the current directory is never replaced: a mistyped ``--out . --force`` must not delete
-    anything.
+    whose record (``maneuver.json`` or ``track.json``) is valid, holding nothing but that
+    record and the regular files it lists (:func:`listed_output_files`), each with the
+    SHA-256 its :data:`CHECKSUMS` lists (:func:`output_directory` writes it; a record that
+    lists it needs it), so that a file the user edited or added makes it refuse. An output
+    written before checksums were kept has its record alone (edits inside its files cannot
+    be seen there). Anything else (a user's file beside a record, a record that is not JSON
+    or belongs to another program, a directory with a ``checksums.sha256`` of its own but no
+    record, a subdirectory, a link) is refused, naming the entries. Even with ``force``, a
+    directory holding the current directory is never replaced: a mistyped ``--out .
+    --force`` must not delete anything.
     """
     target = Path(path)
     if not target.exists() and not target.is_symlink():
@@ -591,7 +591,7 @@ def read_trajectory(path: str | Path) -> Samples:
     TypeError
         If ``path`` is not a path.
     """
-    p = _path_argument("path", path)
+    p = val.path_argument("path", path)
     try:
         with p.open(encoding="utf-8") as fh:
             header = fh.readline().strip().split(",")
@@ -1008,7 +1008,7 @@ def read_maneuver(path: str | Path) -> ManeuverRecord:
     TypeError
         If ``path`` is not a path.
     """
-    p = _path_argument("path", path)
+    p = val.path_argument("path", path)
     if p.is_dir():
         p = p / "maneuver.json"
     doc = _load_json(p)
@@ -1084,7 +1084,6 @@ def _field(p: Path, doc: Mapping[str, Any], name: str) -> Any:
 
 def _record_real(p: Path, doc: Mapping[str, Any], name: str) -> float:
     """The field ``name`` as a finite float (not a bool, string or null)."""
-    from . import _validate as val
 
     try:
         return val.real_float(name, _field(p, doc, name))
@@ -1094,7 +1093,6 @@ def _record_real(p: Path, doc: Mapping[str, Any], name: str) -> float:
 
 def _record_vector(p: Path, value: object, name: str, length: int) -> np.ndarray:
     """``value`` as a finite float vector of ``length`` entries, or an InputFileError."""
-    from . import _validate as val
 
     _json_numbers(p, value, name)
     try:
@@ -1125,7 +1123,6 @@ def _record_state(p: Path, doc: Mapping[str, Any], model: HubBeam, key: str) -> 
 
 def _record_beam(p: Path, doc: Mapping[str, Any]) -> Beam:
     """The beam of the ``beam`` block; each parameter checked, the error naming it."""
-    from . import _validate as val
 
     b = _field(p, doc, "beam")
     values: dict[str, Any] = {}
@@ -1177,7 +1174,6 @@ def _record_modes(p: Path, value: object) -> int:
     """``modal.n_modes``: an integer (not 4.9, not true, not "4") that ``hubbeam slew``
     would accept for ``--modes`` (and within the library's :data:`_validate.MAX_MODES`).
     """
-    from . import _validate as val
 
     try:
         n = val.count("modal.n_modes", value)
@@ -1229,7 +1225,6 @@ def _agree(
     ``floor``, for a value that is a difference of larger ones); the smallest normal float
     is the absolute floor, so that a quotient in the subnormal range cannot fail on one ulp.
     """
-    from . import _validate as val
 
     if expected is None or given is None:
         if given is not expected:
@@ -1409,15 +1404,6 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def _path_argument(name: str, value: object) -> Path:
-    """``value`` as a Path, or a ``TypeError`` naming ``name`` (None, numbers, ...)."""
-    if isinstance(value, bytes) or not isinstance(value, str | os.PathLike):
-        raise TypeError(f"{name} must be a str or a path-like object, got {type(value).__name__}")
-    if isinstance(value, str) and not value.strip():
-        raise ValueError(f"{name} must name a file, got an empty string")
-    return Path(value)
-
-
 def _json_int(text: str) -> int:
     """An integer of a JSON file, refused beyond float64's range (400-digit integers)."""
     if len(text.lstrip("-")) > 308:
@@ -1455,7 +1441,7 @@ def read_state(path: str | Path, model: HubBeam) -> np.ndarray:
     TypeError
         If ``path`` is not a path or ``model`` not a :class:`HubBeam`.
     """
-    p = _path_argument("path", path)
+    p = val.path_argument("path", path)
     if not isinstance(model, HubBeam):
         raise TypeError(f"model must be a hubbeam.HubBeam, got {type(model).__name__}")
     doc = _load_json(p)

@@ -25,7 +25,6 @@ has them and are zero otherwise.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -215,11 +214,6 @@ class NonlinearModel:
         free = self.beam_acceleration(rate, 0.0, q, qd)  # q'' without the hub acceleration
         mass = self.inertia + rho * (q @ eq) - rho * (b @ b)
         return (tau - 2.0 * rho * rate * (eq @ qd) + rho * (b @ free)) / mass
-
-    def net_torque(self, tau: float, rate: float) -> float:
-        """The motor torque less the hub friction."""
-        cv, cf = self.friction
-        return tau - cv * rate - cf * math.copysign(1.0, rate) * (rate != 0.0)
 
     def servo_torque(self, rate, acc, q, qd) -> np.ndarray:
         """The motor torque that gives the hub ``(rate, acc)`` with the beam in ``(q, q')``.

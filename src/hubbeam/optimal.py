@@ -1515,10 +1515,9 @@ def _prepare(opt: Optimal, model: HubBeam, problem: Problem) -> OptimalPlan:
     for attempt in range(MAX_REFINEMENTS + 1):
         maps = _build_maps(opt, model, problem, grid_factor=2**attempt)
         sol = _solve(opt, maps, effective, opt.objective, cap, band)
-        if sol is None and attempt:
-            raise _after_refinement(_diagnose(opt, maps, effective, cap, T), wanted, effective)
         if sol is None:
-            raise _diagnose(opt, maps, effective, cap, T)
+            err = _diagnose(opt, maps, effective, cap, T)
+            raise _after_refinement(err, wanted, effective) if attempt else err
         band = sol.band
         plan = _plan_from(opt, maps, sol, model, problem)
         if not wanted:

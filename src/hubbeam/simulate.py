@@ -225,7 +225,7 @@ def simulate(
     _check_model(model)
     if not callable(control):
         raise TypeError(f"control must be a callable v(t), got {type(control).__name__}")
-    error_estimate = _check_flag("error_estimate", error_estimate)
+    error_estimate = val.flag("error_estimate", error_estimate)
     x0 = model.check_state(x0, "x0")
     t0, t1 = _check_span(t_span)
     out_t = _check_times(times, t0, t1)
@@ -368,7 +368,7 @@ def simulate_piecewise(
         ``error_estimate`` is not a bool.
     """
     _check_model(model)
-    error_estimate = _check_flag("error_estimate", error_estimate)
+    error_estimate = val.flag("error_estimate", error_estimate)
     pieces = _check_pieces(control)
     x0 = model.check_state(x0, "x0")
     obstacle = _obstacle(model, pieces)
@@ -689,13 +689,6 @@ def _check_times(value: object, t0: float, t1: float) -> np.ndarray | None:
     if arr[0] < t0 or arr[-1] > t1:
         raise ValueError(f"times must lie in [t0, t1] = [{t0!r}, {t1!r}]")
     return arr
-
-
-def _check_flag(name: str, value: object) -> bool:
-    """``value`` as a bool, or ``TypeError`` naming ``name`` (``"yes"`` is not a flag)."""
-    if not isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{name} must be True or False, got {value!r}")
-    return bool(value)
 
 
 def _check_breakpoints(value: object, t0: float, t1: float) -> np.ndarray:

@@ -346,8 +346,7 @@ def track(
         )
     sat = None if max_torque is None else val.positive_float("max_torque", max_torque)
     seed = val.count("seed", seed, minimum=0, maximum=2**128 - 1)
-    if not isinstance(margins, (bool, np.bool_)):
-        raise TypeError(f"margins must be True or False, got {margins!r}")
+    margins = val.flag("margins", margins)
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be a callable or None, got {type(progress).__name__}")
     if truth is None:
