@@ -77,6 +77,7 @@ def test_round_trip_through_toml(tmp_path):
         (DIRECT + "E = 1e9\n", ["cannot be mixed", "EI", "E"]),
         (DIRECT.replace('"test-arm"', '"a/b"'), ["'name'"]),
         (DIRECT.replace('"test-arm"', '""'), ["'name'"]),
+        (DIRECT.replace('"test-arm"', '".."'), ["'name'", "nor be '.' or '..'"]),
         ("length = = 1\n", ["invalid TOML"]),
         (
             "length = 1\nE = 1e9\ndensity = 1000\nwidth = 0.01\nhub_inertia = 1\n",

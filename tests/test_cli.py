@@ -409,6 +409,44 @@ def test_too_many_modes_names_the_option(tmp_path, monkeypatch, capsys):
     assert "argument --modes: must be at most 99980" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--angle", "1e-300"], "--angle 1e-300 deg is beyond what float64 can steer"),
+        (["--angle", "1e300"], "--angle 1e+300 deg is beyond what float64 can steer"),
+        (["--time", "1e-9"], "--time = 1e-09 s is too short"),
+    ],
+)
+def test_slew_numbers_no_plan_takes_name_the_option(tmp_path, monkeypatch, capsys, args, words):
+    """They named the library's x0 and x1 or t1 - t0; --angle 1e300 failed inside the
+    convex program ("Problem data contains NaN or Inf")."""
+    monkeypatch.chdir(tmp_path)
+    assert call("slew", "--modes", "2", *args) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_out_below_a_file_names_the_file(tmp_path, monkeypatch, capsys):
+    """--out f1/sub with f1 a file said only "f1: File exists"."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "f1").write_text("mine")
+    assert call("slew", "--modes", "1", "--out", "f1/sub/x") == 2
+    assert "f1 is not a directory: f1/sub/x cannot be created in it" in capsys.readouterr().err
+    assert (tmp_path / "f1").read_text() == "mine"
+
+
+def test_beam_file_with_the_wrong_damping_count_names_the_file(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    p = tmp_path / "damped.toml"
+    p.write_text(GOOD + "damping = [0.01, 0.02]\n")
+    assert call("slew", "--beam", str(p), "--modes", "3") == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"hubbeam: error: {p}: damping gives 2 ratios")
+    assert "(--modes 3)" in err
+    assert not (tmp_path / "hubbeam-out").exists()
+
+
 def test_slew_smooth_trajectory(tmp_path, monkeypatch, capsys):
     """--trajectory smooth plans with the free-motion blend and is recorded in the JSON."""
     monkeypatch.chdir(tmp_path)

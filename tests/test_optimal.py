@@ -78,6 +78,14 @@ def test_bad_arguments_name_the_parameter():
         Optimal.from_name("optimal(objective=peak,speed=3)")
 
 
+def test_prepare_refuses_data_too_large_for_float64():
+    """``prepare`` called directly with 1e298 rad failed inside the convex program."""
+    model = HubBeam(lab_arm(), 2)
+    problem = Problem(model.omega, model.b, model.state(0.0), model.state(1e298), 0.0, 2.0)
+    with pytest.raises(ValueError, match=r"^x0 and x1 are too large to be steered in float64"):
+        Optimal().prepare(model, problem)
+
+
 def test_unprepared_family_refuses_to_evaluate():
     with pytest.raises(TypeError, match="prepare"):
         Optimal().control(None, None)

@@ -493,11 +493,15 @@ def test_a_wrong_plan_is_refused_whatever_the_start_angle(theta0):
     )
 
 
-def test_huge_boundary_data_are_refused():
+@pytest.mark.parametrize("trajectory", [None, hubbeam.Optimal(objective="torque")])
+@pytest.mark.parametrize(("angle", "words"), [(1e200, "too large"), (1e-200, "too small")])
+def test_huge_or_tiny_boundary_data_are_refused(trajectory, angle, words):
+    """With Optimal, 1e200 reached the convex program first, which failed with "Problem
+    data contains NaN or Inf"."""
     model = HubBeam(BEAM, 2)
-    x1 = model.state(1e200)
-    with pytest.raises(ValueError, match="too large"):
-        steer(model, np.zeros(6), x1, 0.0, 1.0)
+    x1 = model.state(angle)
+    with pytest.raises(ValueError, match=f"^x0 and x1 are {words} to be steered in float64"):
+        steer(model, np.zeros(6), x1, 0.0, 1.0, trajectory=trajectory)
 
 
 def test_maneuver_does_not_alias_the_callers_arrays():

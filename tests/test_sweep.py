@@ -253,6 +253,15 @@ def test_rerun_resumes_and_other_outputs_are_refused(tmp_path):
     assert (foreign / "notes.txt").read_text() == "keep"
 
 
+def test_out_below_a_file_is_refused_naming_the_file(tmp_path):
+    """It was refused by mkdir, as "f1/x: Not a directory"."""
+    path = _study(tmp_path, samples=2)
+    (tmp_path / "f1").write_text("mine")
+    with pytest.raises(OutputExistsError, match=r"f1 is not a directory: .*f1/x cannot be"):
+        hubbeam.sweep(path, tmp_path / "f1" / "x", workers=1, plot=False)
+    assert (tmp_path / "f1").read_text() == "mine"
+
+
 def test_force_from_the_sweeps_own_study_file_keeps_it(tmp_path):
     """Rerunning with --force from the study.toml inside the sweep directory: the study is
     read before anything is replaced, so the copy still holds it (it used to be emptied)."""

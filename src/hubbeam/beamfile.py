@@ -262,8 +262,8 @@ def _name(data: Mapping[str, object], source: str, default: str) -> str:
         raise BeamFileError(f"{source}: 'name' must be a non-empty string, got {name!r}")
     if any(c in name for c in "/\\\0") or name.strip() in (".", ".."):
         raise BeamFileError(
-            f"{source}: 'name' is used as a directory name and cannot contain '/' or '\\', "
-            f"got {name!r}"
+            f"{source}: 'name' is used as a directory name: it cannot contain '/', '\\' or "
+            f"a NUL character, nor be '.' or '..', got {name!r}"
         )
     return name.strip()
 

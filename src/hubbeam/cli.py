@@ -702,6 +702,17 @@ def _beam(path: str | None) -> Beam:
     return lab_arm() if path is None else load_beam(path)
 
 
+def _model(beam: Beam, args: argparse.Namespace) -> HubBeam:
+    """``HubBeam(beam, args.modes)``; an error there, with ``--modes`` already checked, is
+    the beam file's per-mode data (its damping ratios): it names the file."""
+    try:
+        return HubBeam(beam, args.modes)
+    except ValueError as exc:
+        if args.beam is None:
+            raise
+        raise BeamFileError(f"{args.beam}: {exc} (--modes {args.modes})") from None
+
+
 def _out_dir(args: argparse.Namespace, beam: Beam, suffix: str = "") -> Path:
     if args.out is not None and not args.out.strip():
         raise UsageError("--out must name a directory, got an empty string")
@@ -714,7 +725,7 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
     beam = _beam(args.beam)
     out = _out_dir(args, beam)
     check_output_directory(out, args.force)
-    model = HubBeam(beam, args.modes)
+    model = _model(beam, args)
     limits = {
         "max_torque": args.max_torque,
         "max_root_moment": args.max_moment,
@@ -724,6 +735,7 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
     if limits and args.time is not None:
         raise UsageError("give either --time or limits (--max-torque/--max-moment/--max-tip)")
     angle = math.radians(args.angle)
+    _check_slew_numbers(model, angle, args)
     _resolve_defaults(args, model, None if limits else (args.time or 2.0))
     if limits:
         from .limits import fastest_slew, rigid_lower_bound
@@ -763,13 +775,32 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
     return _finish("slew", maneuver, inputs, out, args, headline, progress)
 
 
+def _check_slew_numbers(model: HubBeam, angle: float, args: argparse.Namespace) -> None:
+    """Refuse an ``--angle`` or ``--time`` that no plan can take, naming the option (the
+    library names its own arguments: ``x1``, ``t1 - t0``)."""
+    from . import _validate as val
+
+    try:
+        val.data_scale(abs(angle))
+    except ValueError:
+        raise UsageError(
+            f"--angle {args.angle:g} deg is beyond what float64 can steer (0, or between "
+            "1e-150 and 1e150 rad); give the angle in degrees"
+        ) from None
+    if args.time is not None:
+        try:
+            val.plan_duration(model.omega, 0.0, args.time, name="--time")
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+
+
 def _steer(args: argparse.Namespace, progress: Progress) -> int:
     from .steer import steer
 
     beam = _beam(args.beam)
     out = _out_dir(args, beam, "-steer")
     check_output_directory(out, args.force)
-    model = HubBeam(beam, args.modes)
+    model = _model(beam, args)
     x0 = read_state(args.start, model)
     x1 = read_state(args.end, model)
     t0 = args.t0
@@ -1390,7 +1421,7 @@ def _track(args: argparse.Namespace, progress: Progress) -> int:
         damping=args.damping,
         nonlinear=args.nonlinear,
     )
-    model = HubBeam(beam, args.modes)
+    model = _model(beam, args)
     _check_run_budget(
         model, args.time, argparse.Namespace(max_seconds=args.max_seconds, robust=None)
     )

@@ -320,6 +320,18 @@ def _not_as_written(target: Path, entries: list[str]) -> list[str]:
     return bad  # a listed file the user removed is no loss: it may be replaced
 
 
+def check_parents(target: Path) -> None:
+    """Raise :class:`OutputExistsError` if the nearest existing ancestor of ``target`` is
+    not a directory (``--out notes.txt/plan``): the directory could not be created there."""
+    for parent in target.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise OutputExistsError(
+                    f"{parent} is not a directory: {target} cannot be created in it"
+                )
+            return
+
+
 def check_output_directory(path: str | Path, force: bool = False) -> None:
     """Raise :class:`OutputExistsError` unless ``path`` may be written as an output directory.
 
@@ -338,6 +350,7 @@ def check_output_directory(path: str | Path, force: bool = False) -> None:
     """
     target = Path(path)
     if not target.exists() and not target.is_symlink():
+        check_parents(target)
         return
     if target.is_symlink():
         raise OutputExistsError(

@@ -1505,6 +1505,8 @@ def _prepare(opt: Optimal, model: HubBeam, problem: Problem) -> OptimalPlan:
     if not isinstance(model, HubBeam):
         raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
     _check_damping(model, problem)
+    # the data must be steerable in float64 before the program meets its overflow
+    val.data_scale(float(max(np.max(np.abs(problem.x0)), np.max(np.abs(problem.x1)))))
     truth = truth_model(model, opt.truth_modes)
     cap = _residual_cap(opt, truth)
     wanted = _limits(opt)
@@ -1565,6 +1567,8 @@ def least_scaled_peak(opt: Optimal, model: HubBeam, problem: Problem) -> float:
     if not limits:
         raise ValueError("least_scaled_peak needs at least one limit")
     _check_damping(model, problem)
+    # the data must be steerable in float64 before the program meets its overflow
+    val.data_scale(float(max(np.max(np.abs(problem.x0)), np.max(np.abs(problem.x1)))))
     truth = truth_model(model, opt.truth_modes)
     maps = _build_maps(opt, model, problem)
     maps.model = None  # no exact re-evaluation of the band here: the final plan does it

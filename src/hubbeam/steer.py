@@ -833,14 +833,15 @@ def steer(
     pa[0], pb[0] = 0.0, xb[0] - xa[0]
     if not np.isfinite(pb[0]):
         raise ValueError("x1[0] - x0[0] (the hub angle to travel) is not finite")
+    # before any family is prepared: Optimal's convex program would meet the overflow first
+    scale = max(_norm(pa), _norm(pb))
+    val.data_scale(scale)
+    scale = max(scale, np.finfo(float).tiny)
     problem = Problem(model.omega, model.b, pa, pb, ta, tb, getattr(model, "zeta", None))
     family = default_family(problem) if trajectory is None else trajectory
     check_family(family)
     family = prepare(family, model, problem)
     degree = family.degree(problem.n_modes)
-    scale = max(_norm(pa), _norm(pb))
-    val.data_scale(scale)
-    scale = max(scale, np.finfo(float).tiny)
 
     attempts: list[tuple[str, float]] = []
     best = None

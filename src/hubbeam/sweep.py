@@ -654,7 +654,7 @@ def _read_manifest(directory: Path) -> dict | None:
 
 def _prepare(out: Path, study: Study, force: bool, batch_size: int, shuffle: int | None) -> dict:
     """The manifest to run under: a fresh one, or the one of the run being resumed."""
-    from .io import OutputExistsError, atomic_write_text
+    from .io import OutputExistsError, atomic_write_text, check_parents
 
     fingerprint = study.fingerprint()
     try:  # before anything in out is replaced: the study may be read from there
@@ -663,6 +663,8 @@ def _prepare(out: Path, study: Study, force: bool, batch_size: int, shuffle: int
         text = ""
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise OutputExistsError(f"{out} exists and is not a directory")
+    if not out.exists():
+        check_parents(out)
     if out.exists():
         entries = sorted(p.name for p in out.iterdir())
         manifest = _read_manifest(out)
