@@ -658,6 +658,67 @@ def test_timing_splits_the_plan_time():
     assert tm.total == m.plan_time
 
 
+def test_timing_counts_the_familys_preparation_as_synthesis(monkeypatch):
+    """Optimal's convex program (its ``prepare``) was counted in neither part: a robust plan
+    of 3 s showed synthesis 0.013 s and verification 0.010 s. A fake clock that the
+    preparation advances by 100 s shows where it is counted."""
+    import sys
+
+    steer_module = sys.modules["hubbeam.steer"]
+    clock = [0.0]
+
+    class FakeTime:
+        @staticmethod
+        def perf_counter():
+            clock[0] += 1e-6
+            return clock[0]
+
+    original = steer_module.prepare
+
+    def slow_prepare(family, model, problem):
+        clock[0] += 100.0
+        return original(family, model, problem)
+
+    monkeypatch.setattr(steer_module, "time", FakeTime)
+    monkeypatch.setattr(steer_module, "prepare", slow_prepare)
+    tm = rest_to_rest(HubBeam(BEAM, 2), 1.0, 2.0).timing
+    assert 100.0 < tm.synthesis < 100.001
+    assert tm.synthesis + tm.verification <= tm.total < 100.001
+
+
+def test_unverified_plan_is_marked_and_is_the_verified_plan():
+    """``verify=False`` (the issue's ``steer(..., verify=True)`` stays the default): the same
+    control, unsimulated, marked as such, and refused as a record."""
+    from hubbeam.io import verification_document
+
+    model = HubBeam(BEAM, 4)
+    x0, x1 = _vibrating(model), model.state(1.0)
+    checked = steer(model, x0, x1, 0.0, 2.0, verify=True)
+    quick = steer(model, x0, x1, 0.0, 2.0, verify=False)
+    ver = quick.verification
+    assert ver.method == "none" and not ver.passed
+    assert np.isnan(ver.terminal_error) and np.isnan(ver.absolute_error)
+    assert quick.timing.verification == 0.0
+    assert quick.precision == checked.precision == "float64"
+    t = np.linspace(0.0, 2.0, 2001)
+    np.testing.assert_array_equal(quick.control(t), checked.control(t))
+    assert rel_error(dop853(model, quick.control, x0, 0.0, 2.0), x1, x0) < 1e-9
+    with pytest.raises(ValueError, match="not verified"):
+        verification_document(quick)
+    with pytest.raises(TypeError, match="verify"):
+        steer(model, x0, x1, 0.0, 2.0, verify="no")
+
+
+def test_unverified_plan_takes_more_bits_where_float64_is_predicted_to_miss():
+    model = HubBeam(Beam(length=1.0, EI=1.0, rho=1.0, offset=0.5), 30)
+    quick = rest_to_rest(model, 1.0, 1.0, verify=False)
+    assert quick.precision.startswith("arb")
+    assert quick.verification.attempts[0][0] == "float64"
+    assert quick.verification.attempts[0][1] > 1e-9  # its prediction, not simulated
+    x0, x1 = model.state(0.0), model.state(1.0)
+    assert rel_error(simulate(model, quick.control, x0, (0.0, 1.0)).x_final, x1, x0) < 1e-9
+
+
 def test_physical_outputs_in_chunks_match_one_call(monkeypatch):
     """Torque, tip and root moment over many times equal the unchunked evaluation."""
     import sys

@@ -767,6 +767,11 @@ def nonlinear_document(check: Any) -> dict[str, Any] | None:
 def verification_document(maneuver: Any) -> dict[str, Any]:
     """The ``verification`` block, from ``maneuver.verification``."""
     ver = maneuver.verification
+    if getattr(ver, "method", None) == "none":
+        raise ValueError(
+            "this plan was not verified (steer(..., verify=False)) and a record states a "
+            "verified plan: plan it again with verify=True before writing it"
+        )
     out: dict[str, Any] = {
         "terminal_error": float(ver.terminal_error),
         "absolute_error": float(ver.absolute_error),

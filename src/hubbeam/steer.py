@@ -85,8 +85,9 @@ class Verification:
     method : str
         How the returned control was simulated: ``"exact"`` (a piecewise re-expansion on
         equal panels, integrated from its coefficients by
-        :func:`hubbeam.simulate.simulate_piecewise`) or ``"quadrature"`` (sampled by
-        :func:`hubbeam.simulate.simulate` with two Gauss-Legendre rules).
+        :func:`hubbeam.simulate.simulate_piecewise`), ``"quadrature"`` (sampled by
+        :func:`hubbeam.simulate.simulate` with two Gauss-Legendre rules) or ``"none"`` (not
+        simulated: ``steer(..., verify=False)``; the errors are then NaN).
     """
 
     terminal_error: float
@@ -111,7 +112,8 @@ class Timing:
     Attributes
     ----------
     synthesis : float
-        Forming the control series, over every precision tried.
+        Forming the control series, over every precision tried, the family's preparation
+        included (:class:`hubbeam.Optimal`'s convex program).
     verification : float
         The independent simulations and the evaluation-noise estimate, over every attempt.
     total : float
@@ -125,7 +127,8 @@ class Timing:
 
 @dataclass(frozen=True, eq=False)
 class Maneuver(PhysicalOutputs):
-    """A verified steering plan, in the spirit of scipy's ``OdeResult``.
+    """A steering plan, in the spirit of scipy's ``OdeResult``: verified, unless planned
+    with ``verify=False`` (then ``verification.method == "none"``).
 
     It satisfies the result contract of every planner (:class:`hubbeam.plan.Plan`). All
     functions of time take an array of times of any shape and are vectorized float64;
@@ -142,7 +145,7 @@ class Maneuver(PhysicalOutputs):
     trajectory : object
         The flat-output family used (``.name`` says which).
     verification : Verification
-        The independent check.
+        The independent check (``method == "none"``: none was made).
     plan_time : float
         Seconds spent planning, including verification.
     timing : Timing
@@ -772,6 +775,7 @@ def steer(
     precision: object = "auto",
     trajectory: object = None,
     budget: float | None = DEFAULT_BUDGET,
+    verify: bool = True,
 ) -> Maneuver:
     """Plan and verify the control that steers (2.1) from ``x0`` at ``t0`` to ``x1`` at ``t1``.
 
@@ -801,6 +805,12 @@ def steer(
         Refuse at once (``ValueError``) a plan whose predicted time
         (:func:`predicted_plan_seconds`) exceeds this many seconds; default
         :data:`DEFAULT_BUDGET` (600 s, reached near N = 290). ``None``: no limit.
+    verify : bool, optional
+        Verify the plan by the independent simulation (default True). ``False`` returns the
+        plan unverified, for a quick search over many plans: the precision is then chosen by
+        the float64 synthesis's predicted rounding alone, ``verification.method`` is
+        ``"none"``, its errors are NaN and ``verification.passed`` is False; such a plan
+        cannot be written as a record. Plan the chosen one again with ``verify=True``.
 
     Returns
     -------
@@ -827,6 +837,7 @@ def steer(
     val.plan_duration(model.omega, ta, tb)
     rtol = _check_rtol(rtol)
     _check_budget(budget, model, tb - ta)
+    verify = val.flag("verify", verify)
     # (2.1) does not see the absolute angle: plan and verify from theta(t0) = 0, so that
     # neither the arithmetic nor the tolerance depends on how far the hub has turned before.
     pa, pb = xa.copy(), xb.copy()
@@ -840,13 +851,15 @@ def steer(
     problem = Problem(model.omega, model.b, pa, pb, ta, tb, getattr(model, "zeta", None))
     family = default_family(problem) if trajectory is None else trajectory
     check_family(family)
-    family = prepare(family, model, problem)
+    tick = time.perf_counter()
+    family = prepare(family, model, problem)  # Optimal's convex program: part of synthesis
+    preparation = time.perf_counter() - tick
     degree = family.degree(problem.n_modes)
 
     attempts: list[tuple[str, float]] = []
     best = None
     skipped = None  # a float64 plan not simulated (its predicted error), kept as a last resort
-    synthesis = verifying = 0.0
+    synthesis, verifying = preparation, 0.0
     schedule = _precisions(precision, problem.n_modes, degree)
     for prec in schedule:
         label = "float64" if prec == "float64" else f"arb{prec}"
@@ -861,10 +874,14 @@ def steer(
         synthesis += tock - tick
         early = prec == "float64" and len(schedule) > 1
         predicted = _predicted_effect(model, series, tb - ta) if early else 0.0
-        if predicted > SKIP_FACTOR * rtol * scale:
+        if predicted > (SKIP_FACTOR if verify else 1.0) * rtol * scale:
             attempts.append((label, predicted / scale))  # not simulated: its prediction
             skipped = (prec, label, series, len(attempts) - 1)
             continue
+        if not verify:  # the first plan formed (and predicted to meet rtol) is returned
+            attempts.append((label, predicted / scale if early else float("nan")))
+            best = (float("nan"), float("nan"), prec, label, series, float("nan"), 0.0, "none")
+            break
         err, sim_err, noise, method = _verify(model, series, pa, pb, ta, tb, rtol * scale, early)
         verifying += time.perf_counter() - tock
         rel = _relative(err, sim_err, scale)
@@ -876,6 +893,14 @@ def steer(
         previous = [e for p, e in attempts[:-1] if p != "float64" and np.isfinite(e)]
         if prec != "float64" and previous and rel > 0.5 * min(previous):
             break  # more bits no longer help: the limit is elsewhere (simulator, float64 output)
+    if best is None and skipped is not None and not verify:
+        raise PrecisionError(
+            f"no plan is predicted to meet rtol={rtol:.1e} (tried "
+            f"{_tried(attempts, skipped[3])}) and verify=False leaves the prediction "
+            "unchecked: plan with verify=True, which simulates the float64 plan",
+            float(attempts[skipped[3]][1]),
+            rtol,
+        )
     if best is None and skipped is not None:  # no multiprecision plan formed: verify it
         prec, label, series, at = skipped
         tock = time.perf_counter()
@@ -902,7 +927,7 @@ def steer(
             )
         raise PrecisionError(msg, None, rtol)
     rel, err, prec, label, series, sim_err, noise, method = best
-    if not rel <= rtol:
+    if verify and not rel <= rtol:
         hint = ""
         if noise > 0.25 * rtol * scale:
             hint += (
