@@ -173,7 +173,7 @@ def test_bad_input(kwargs, word):
         minimum_energy(model, precision=precision, rtol=rtol, **args)
     with pytest.raises(ValueError, match="T"):
         gramian_van_loan(model, -1.0)
-    with pytest.raises(ValueError, match="model"):
+    with pytest.raises(TypeError, match="model"):
         gramian_closed_form("beam", 1.0)
 
 

@@ -55,5 +55,19 @@ def test_functions_are_never_shadowed_by_their_modules():
     assert hubbeam.steering.steer is hubbeam.steer
 
 
+def test_modules_are_reachable_by_their_own_names_in_a_fresh_interpreter():
+    """``hubbeam.gramian`` raised AttributeError until another name had loaded the module."""
+    code = (
+        "import hubbeam, types\n"
+        "names = ['gramian', 'optimal', 'io', 'limits', 'shaping', 'canonical', 'numerics']\n"
+        "print(all(isinstance(getattr(hubbeam, n), types.ModuleType) for n in names))\n"
+        "print(callable(hubbeam.steer), callable(hubbeam.simulate))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert out.stdout.split() == ["True", "True", "True"]
+
+
 def test_version_is_single_sourced():
     assert hubbeam.__version__ == importlib.metadata.version("hubbeam")

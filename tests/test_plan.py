@@ -139,3 +139,34 @@ def test_check_plan_names_what_is_missing():
 
     with pytest.raises(TypeError, match=r"'model'.*'state'"):
         check_plan(Half())
+
+
+def _model_entry_points():
+    """Every public entry point that takes a model first, called with valid other arguments."""
+    import hubbeam
+    from hubbeam.gramian import gramian_closed_form
+
+    zero = np.zeros(4)
+    return {
+        "steer": lambda m: hubbeam.steer(m, zero, zero, 0.0, 1.0),
+        "rest_to_rest": lambda m: hubbeam.rest_to_rest(m, 1.0, 1.0),
+        "minimum_energy": lambda m: hubbeam.minimum_energy(m, zero, zero, 0.0, 1.0),
+        "gramian_closed_form": lambda m: gramian_closed_form(m, 1.0),
+        "shaped_rest_to_rest": lambda m: hubbeam.shaped_rest_to_rest(m, 1.0, 1.0),
+        "fastest_slew": lambda m: hubbeam.fastest_slew(m, 1.0, max_torque=1.0),
+        "simulate": lambda m: hubbeam.simulate(m, lambda t: 0.0 * t, zero, (0.0, 1.0)),
+        "simulate_torque": lambda m: hubbeam.simulate_torque(m, [0.0, 0.0], 100.0, zero),
+        "simulate_nonlinear": lambda m: hubbeam.simulate_nonlinear(
+            m, lambda t: 0.0 * t, zero, (0.0, 1.0)
+        ),
+        "free_response": lambda m: hubbeam.free_response(m, zero, [0.0, 1.0]),
+    }
+
+
+@pytest.mark.parametrize("name", sorted(_model_entry_points()))
+@pytest.mark.parametrize("wrong", ["model", None, 3.0])
+def test_a_model_of_the_wrong_type_is_one_type_error(name, wrong):
+    """fastest_slew, simulate_torque and simulate_nonlinear failed with an AttributeError,
+    minimum_energy and shaped_rest_to_rest with a ValueError."""
+    with pytest.raises(TypeError, match=r"^model must be a hubbeam\.HubBeam, got "):
+        _model_entry_points()[name](wrong)

@@ -175,7 +175,7 @@ def test_bad_input():
         shaped_rest_to_rest(model, 1.0, 2.0, profile="trapezoid")
     with pytest.raises(ValueError, match="shapers"):
         convolve_shapers()
-    with pytest.raises(ValueError, match="model"):
+    with pytest.raises(TypeError, match="model"):
         shaped_rest_to_rest(None, 1.0, 2.0)
     with pytest.raises(ValueError, match="times"):
         Shaper([1.0], [-1.0])

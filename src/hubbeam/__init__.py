@@ -13,6 +13,7 @@ nor cvxpy until a function that needs them is called.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import sys
 import types
 from importlib import metadata as _metadata
@@ -148,6 +149,8 @@ def __getattr__(name: str) -> Any:
         module = importlib.import_module(f".{_MODULE_ALIASES[name]}", __name__)
         globals()[name] = module
         return module
+    if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        return importlib.import_module(f".{name}", __name__)  # a module by its own name
     raise AttributeError(f"module 'hubbeam' has no attribute {name!r}")
 
 

@@ -162,6 +162,16 @@ def data_scale(scale: float) -> None:
         )
 
 
+def hub_beam(value: object, name: str = "model") -> object:
+    """``value`` if it is a :class:`hubbeam.HubBeam`, else a ``TypeError`` naming ``name``:
+    the one exception of every entry point for a model of the wrong type."""
+    from .model import HubBeam
+
+    if not isinstance(value, HubBeam):
+        raise TypeError(f"{name} must be a hubbeam.HubBeam, got {type(value).__name__}")
+    return value
+
+
 def path_argument(name: str, value: object) -> Path:
     """``value`` as a Path, or a ``TypeError`` naming ``name`` (None, numbers, bytes) or a
     ``ValueError`` for an empty string."""

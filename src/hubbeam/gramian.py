@@ -357,8 +357,7 @@ def _peak(ctrl: MinimumEnergyControl) -> float:
 
 
 def _check_model(model: object) -> None:
-    if not isinstance(model, HubBeam):
-        raise ValueError(f"model must be a hubbeam.HubBeam, got {type(model).__name__}")
+    val.hub_beam(model)
     if model.is_damped:
         raise ValueError(
             "the minimum-energy control is built for the undamped model (closed-form "

@@ -1460,8 +1460,7 @@ def read_state(path: str | Path, model: HubBeam) -> np.ndarray:
         If ``path`` is not a path or ``model`` not a :class:`HubBeam`.
     """
     p = val.path_argument("path", path)
-    if not isinstance(model, HubBeam):
-        raise TypeError(f"model must be a hubbeam.HubBeam, got {type(model).__name__}")
+    val.hub_beam(model)
     doc = _load_json(p)
     if not isinstance(doc, dict):
         raise InputFileError(f"{p}: a state file must hold a JSON object")

@@ -183,6 +183,7 @@ def fastest_slew(
     ValueError
         For bad arguments, or if no duration up to ``max_duration`` meets the limits.
     """
+    val.hub_beam(model)
     a = val.real_float("angle", angle)
     if a == 0.0:
         raise ValueError("angle must be nonzero")

@@ -136,8 +136,7 @@ class NonlinearModel:
     @classmethod
     def of(cls, model: HubBeam, terms: str = "consistent") -> NonlinearModel:
         """The nonlinear coefficients of ``model`` (needs a model built from a Beam)."""
-        if not isinstance(model, HubBeam):
-            raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
+        val.hub_beam(model)
         if terms not in TERMS:
             raise ValueError(f"terms must be one of {TERMS}, got {terms!r}")
         beam = model.beam
@@ -380,6 +379,7 @@ def simulate_nonlinear(
     """
     if hub not in HUBS:
         raise ValueError(f"hub must be one of {HUBS}, got {hub!r}")
+    val.hub_beam(model)
     if hub == "torque" and (model.beam is None or model.beam.hub_inertia is None):
         raise ValueError("the torque-driven nonlinear model needs a Beam with hub_inertia")
     if not callable(drive):

@@ -1502,8 +1502,7 @@ def _check_damping(model: HubBeam, problem: Problem) -> None:
 
 
 def _prepare(opt: Optimal, model: HubBeam, problem: Problem) -> OptimalPlan:
-    if not isinstance(model, HubBeam):
-        raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
+    val.hub_beam(model)
     _check_damping(model, problem)
     # the data must be steerable in float64 before the program meets its overflow
     val.data_scale(float(max(np.max(np.abs(problem.x0)), np.max(np.abs(problem.x1)))))

@@ -85,8 +85,7 @@ def point_to_point(
     import control.flatsys as fs
     from numpy.polynomial import Chebyshev
 
-    if not isinstance(model, HubBeam):
-        raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
+    val.hub_beam(model)
     n = model.n_states
     x0 = model.check_state(x0, "x0").copy()
     x1 = model.check_state(x1, "x1").copy()

@@ -375,8 +375,7 @@ def shaped_rest_to_rest(
         For bad arguments; the message names the parameter.
     """
     start = time.perf_counter()
-    if not isinstance(model, HubBeam):
-        raise ValueError(f"model must be a hubbeam.HubBeam, got {type(model).__name__}")
+    val.hub_beam(model)
     theta = val.real_float("angle", angle)
     D = val.positive_float("duration", duration)
     val.plan_duration(model.omega, 0.0, D, "duration")

@@ -657,8 +657,7 @@ def _from_z(model: HubBeam, z: np.ndarray, shape=(-1,)):
 
 
 def _check_model(model: object) -> None:
-    if not isinstance(model, HubBeam):
-        raise TypeError(f"model must be a hubbeam HubBeam, got {type(model).__name__}")
+    val.hub_beam(model)
 
 
 def _check_span(t_span: object) -> tuple[float, float]:

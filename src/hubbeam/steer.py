@@ -826,8 +826,7 @@ def steer(
         change.
     """
     start = time.perf_counter()
-    if not isinstance(model, HubBeam):
-        raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
+    val.hub_beam(model)
     xa = model.check_state(x0, "x0").copy()
     xb = model.check_state(x1, "x1").copy()
     xa.setflags(write=False)
@@ -996,8 +995,7 @@ def rest_to_rest(
 
     Starts from ``theta = 0`` at ``t0``. Keyword arguments go to :func:`steer`.
     """
-    if not isinstance(model, HubBeam):
-        raise TypeError(f"model must be a HubBeam, got {type(model).__name__}")
+    val.hub_beam(model)
     a = val.real_float("angle", angle)
     d = val.positive_float("duration", duration)
     ta = val.real_float("t0", t0)

@@ -137,6 +137,7 @@ def simulate_torque(
     TorqueSimulation
         The state at the ``K + extra_steps`` sample times.
     """
+    val.hub_beam(model)
     u = val.finite_vector("torque", torque)
     if u.size < 1:
         raise ValueError("torque must have at least one sample")
