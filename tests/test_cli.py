@@ -427,6 +427,20 @@ def test_slew_numbers_no_plan_takes_name_the_option(tmp_path, monkeypatch, capsy
     assert list(tmp_path.iterdir()) == []
 
 
+def test_unreachable_limit_is_refused_with_the_bound_that_shows_it(tmp_path, monkeypatch, capsys):
+    """The budget check came first and named no bound (only raising --max-seconds showed
+    "even the rigid body needs ...")."""
+    monkeypatch.chdir(tmp_path)
+    assert call("slew", "--max-torque", "1e-8") == 2
+    err = capsys.readouterr().err
+    arm = lab_arm()  # bang-bang time of the whole arm as a rigid body: 2 sqrt(J angle / tau)
+    J = arm.hub_inertia + arm.rho * ((arm.offset + arm.length) ** 3 - arm.offset**3) / 3
+    least = 2.0 * math.sqrt(J * (math.pi / 2) / 1e-8)
+    assert f"a {least:.4g} s maneuver (a lower bound of any slew within --max-torque 1e-08)" in err
+    assert "relax the limits, or raise --max-seconds" in err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_out_below_a_file_names_the_file(tmp_path, monkeypatch, capsys):
     """--out f1/sub with f1 a file said only "f1: File exists"."""
     monkeypatch.chdir(tmp_path)

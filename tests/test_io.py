@@ -443,7 +443,11 @@ def test_read_trajectory_rejects_other_files(tmp_path):
 def document(m):
     s = sample_maneuver(m, n=201)
     return maneuver_document(
-        m, s, command="slew", inputs={"angle_deg": 9.0}, files={"trajectory": "t.csv"}
+        m,
+        s,
+        command="slew",
+        inputs={"angle_deg": math.degrees(m.x1[0] - m.x0[0])},
+        files={"trajectory": "t.csv"},
     ), s
 
 
@@ -701,6 +705,13 @@ def _set(block, key, value):
         (lambda d: d["inputs"].update(modes=3), "inputs.modes = 3 contradicts modal.n_modes"),
         (lambda d: d["inputs"].update(rtol=1e-6), "inputs.rtol = 1e-06 contradicts"),
         (lambda d: d["inputs"].update(time=3.0), "inputs.time = 3.0 contradicts"),
+        # were accepted: the slew's angle in both units, the command, the precision
+        (lambda d: d["inputs"].update(angle_deg=45), "inputs.angle_deg = 45.0 contradicts"),
+        (lambda d: d["inputs"].update(angle=0.7), "inputs.angle = 0.7 contradicts"),
+        (lambda d: d.update(command=None), "command must be 'slew' or 'steer', got None"),
+        (lambda d: d.update(command="track"), "command must be 'slew' or 'steer'"),
+        (_set("verification", "precision", "fast"), "verification.precision must be"),
+        (_set("verification", "precision", 53), "verification.precision must be"),
     ],
 )
 def test_read_maneuver_refuses_a_record_that_contradicts_itself(

@@ -256,8 +256,13 @@ def _band(args: argparse.Namespace) -> float:
 TRUTH_SECONDS_PER_CYCLE = 4e-8
 
 
-def _check_run_budget(model: HubBeam, duration: float, args: argparse.Namespace) -> None:
+def _check_run_budget(
+    model: HubBeam, duration: float, args: argparse.Namespace, why: str = ""
+) -> None:
     """Refuse (exit 2) a run whose plan and truth-model checks would exceed --max-seconds.
+
+    ``why`` (where the duration comes from, such as the limits' rigid-body bound) goes into
+    the message.
 
     Besides the plan, a run simulates the spillover truth model (and, with ``--robust``, the
     band) over the whole duration; their cost grows with the duration times the truth's
@@ -274,10 +279,12 @@ def _check_run_budget(model: HubBeam, duration: float, args: argparse.Namespace)
     cost = plan + checks * TRUTH_SECONDS_PER_CYCLE * truth * w_truth * duration
     if cost > args.max_seconds:
         raise UsageError(
-            f"a {duration:.4g} s maneuver with {model.n_modes} modes is predicted to take about "
-            f"{cost:.0f} s to plan and check on the {truth}-mode truth model (the simulations "
-            "grow with the duration times the fastest truth frequency), more than "
-            f"--max-seconds {args.max_seconds:g}: shorten the maneuver, or raise --max-seconds"
+            f"a {duration:.4g} s maneuver{why} with {model.n_modes} modes is predicted to take "
+            f"about {cost:.0f} s to plan and check on the {truth}-mode truth model (the "
+            "simulations grow with the duration times the fastest truth frequency), more than "
+            f"--max-seconds {args.max_seconds:g}: "
+            + ("relax the limits" if why else "shorten the maneuver")
+            + ", or raise --max-seconds"
         )
 
 
@@ -741,7 +748,11 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
         from .limits import fastest_slew, rigid_lower_bound
 
         bounded = {k.removeprefix("max_"): v for k, v in limits.items()}
-        _check_run_budget(model, max(rigid_lower_bound(model, angle, bounded), 1e-3), args)
+        least = rigid_lower_bound(model, angle, bounded)
+        option = {"max_torque": "--max-torque", "max_root_moment": "--max-moment"}
+        given = ", ".join(f"{option.get(k, '--max-tip')} {v:g}" for k, v in limits.items())
+        why = f" (a lower bound of any slew within {given})"
+        _check_run_budget(model, max(least, 1e-3), args, why if least >= 1e-3 else "")
 
         label = f"searching the fastest slew within the limits ({args.modes} modes)"
         step = {"time_step": args.time_step} if args.time_step else {}

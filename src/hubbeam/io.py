@@ -1364,12 +1364,19 @@ def _check_consistency(
             else f"{p}: verification.terminal_error = {error!r} must be >= 0"
         )
     verification = _field(p, doc, "verification")
+    precision = verification.get("precision")
+    if not isinstance(precision, str) or not re.fullmatch(r"float64|arb[1-9][0-9]*", precision):
+        raise InputFileError(
+            f"{p}: verification.precision must be 'float64' or 'arbNNN', got {precision!r}"
+        )
     for key in ("absolute_error", "scale", "simulator_error"):
         if key in verification and verification[key] is not None:
             value = _record_real(p, doc, f"verification.{key}")
             if value < 0.0 or (key == "scale" and value == 0.0):
                 raise InputFileError(f"{p}: verification.{key} = {value!r} is out of range")
 
+    if doc.get("command") not in ("slew", "steer"):
+        raise InputFileError(f"{p}: command must be 'slew' or 'steer', got {doc.get('command')!r}")
     inputs = doc.get("inputs")
     if not isinstance(inputs, dict):
         return
@@ -1379,6 +1386,9 @@ def _check_consistency(
     }
     if doc.get("command") == "slew":
         repeated["time"] = (t1 - t0, "maneuver.duration")
+        travel = float(x1[0] - x0[0])
+        repeated["angle"] = (travel, "maneuver.x1[0] - maneuver.x0[0]")
+        repeated["angle_deg"] = (math.degrees(travel), "maneuver.x1[0] - maneuver.x0[0]")
     elif doc.get("command") == "steer":
         repeated["t0"] = (t0, "maneuver.t0")
         repeated["t1"] = (t1, "maneuver.t1")
