@@ -332,6 +332,21 @@ def test_modes_table(tmp_path):
     assert "rad/s" in proc.stdout and "Hz" in proc.stdout
 
 
+def test_closed_pipe_ends_quietly(tmp_path):
+    """``hubbeam modes | head -1`` printed "hubbeam: error: : Broken pipe" and exited 2."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hubbeam", "modes", "-n", "3000"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    proc.stdout.readline()
+    proc.stdout.close()  # the reader goes away, as head does
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert err == ""
+
+
 def test_modes_default_is_six_modes_of_the_lab_arm(capsys):
     assert call("modes") == 0
     out = capsys.readouterr().out

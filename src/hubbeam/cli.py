@@ -1103,6 +1103,18 @@ def _signals_as_exceptions() -> Iterator[None]:
         _RECEIVED.clear()
 
 
+def _silence_stdout() -> None:
+    """Point stdout at the null device, so that the interpreter's final flush of a closed
+    pipe raises nothing more."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # pragma: no cover - no file descriptor behind stdout
+        pass
+
+
 def _error(message: str) -> None:
     print(f"hubbeam: error: {message}", file=sys.stderr)
 
@@ -1133,6 +1145,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         progress.clear()
         _error(str(exc))
         return 2
+    except BrokenPipeError:  # stdout closed early (``hubbeam modes | head``): quietly
+        _silence_stdout()
+        return 141  # 128 + SIGPIPE, as a shell reports a pipe's writer
     except OSError as exc:
         progress.clear()
         _error(f"{exc.filename or ''}: {exc.strerror or exc}")
