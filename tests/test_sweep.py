@@ -30,6 +30,8 @@ from hubbeam.spillover import spillover  # noqa: E402
 from hubbeam.steer import rest_to_rest  # noqa: E402
 from hubbeam.study import load_study  # noqa: E402
 
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
 STUDY = """
 seed = 5
 samples = {samples}
@@ -140,6 +142,32 @@ def test_identical_rows_where_blas_would_use_threads(tmp_path):
     hubbeam.sweep(path, tmp_path / "cluster", workers=2, plot=False, batch_size=1)
     serial = (tmp_path / "serial" / "samples.parquet").read_bytes()
     assert serial == (tmp_path / "cluster" / "samples.parquet").read_bytes()
+
+
+def test_optimal_plans_are_identical_in_this_process_and_in_a_worker(tmp_path):
+    """The plans (an Optimal one's convex program among them) ran with this process's
+    multi-threaded BLAS when serial, with one thread in a worker: the optimal rows of the
+    worked study differed by up to 2e-9 m of residual tip. Plans now run on one BLAS
+    thread wherever they run."""
+    pytest.importorskip("threadpoolctl", reason="the sweep extra's threadpoolctl pins BLAS")
+    text = (EXAMPLES / "study_ei.toml").read_text(encoding="utf-8")
+    path = _study(tmp_path, text=text.replace("samples = 2000", "samples = 2"))
+    hubbeam.sweep(path, tmp_path / "serial", workers=1, plot=False)
+    hubbeam.sweep(path, tmp_path / "cluster", workers=2, plot=False, batch_size=1)
+    serial = (tmp_path / "serial" / "samples.parquet").read_bytes()
+    assert serial == (tmp_path / "cluster" / "samples.parquet").read_bytes()
+
+    a = json.loads((tmp_path / "serial" / "plans.json").read_text(encoding="utf-8"))
+    b = json.loads((tmp_path / "cluster" / "plans.json").read_text(encoding="utf-8"))
+    assert _without_plan_time(a) == _without_plan_time(b)
+
+
+def _without_plan_time(obj):
+    if isinstance(obj, dict):
+        return {k: _without_plan_time(v) for k, v in obj.items() if k != "plan_time"}
+    if isinstance(obj, list):
+        return [_without_plan_time(v) for v in obj]
+    return obj
 
 
 def test_thread_pool_and_odd_batches_give_identical_rows(serial, tmp_path):

@@ -409,7 +409,8 @@ def run_batch(study: Study, blob: bytes, case_index: int, indices: list[int]) ->
 def _plan_task(study: Study, index: int) -> tuple[bytes, dict]:
     import cloudpickle
 
-    case = plan_case(study, index)
+    with blas_single_thread():  # as in every worker: the plan must not depend on where
+        case = plan_case(study, index)
     return cloudpickle.dumps(case), case.record
 
 
