@@ -44,6 +44,21 @@ def test_fastest_slew_is_tight(limits):
     assert any(dense_peak(faster, fchecks[k]) > v for k, v in limits.items())
 
 
+def test_torque_limit_holds_on_the_many_mode_arm():
+    """``fastest_slew(N = 1, max_torque=1)`` reported 0.99988 N m, but the 100-mode arm
+    under its control needed 1.00264 N m: the plan's torque lacked the unmodelled modes'
+    dynamic share. Checked on an independent simulation of that arm."""
+    from hubbeam import simulate
+
+    model = HubBeam(lab_arm(), 1)
+    m = fastest_slew(model, 1.0, max_torque=1.0)
+    many = HubBeam(lab_arm(), 100)
+    t = np.linspace(m.t0, m.t1, 40001)
+    sim = simulate(many, m.control, np.zeros(many.n_states), (m.t0, m.t1), times=t)
+    assert np.max(np.abs(many.torque(m.control(t), sim.x))) <= 1.0 * (1 + 1e-6)
+    assert m.peak_torque <= 1.0
+
+
 def test_peaks_match_dense_sampling():
     m = rest_to_rest(MODEL, 1.0, 2.0)
     p = peaks(m)

@@ -116,15 +116,14 @@ def test_physical_outputs_follow_from_the_state(plan):
     t = np.linspace(plan.t0, plan.t1, 11).reshape(11, 1)
     x = plan.state(t.ravel())
     m = plan.model
-    np.testing.assert_allclose(
-        plan.torque(t).ravel(), m.torque(plan.control(t.ravel()), x), rtol=1e-12, atol=1e-12
-    )
     v = plan.control(t.ravel())  # plans report the mode-acceleration corrected values
-    tip, moment = m.tip_deflection(x, v), m.root_moment(x, v)
+    torque, tip, moment = m.torque(v, x), m.tip_deflection(x, v), m.root_moment(x, v)
     extra = getattr(plan, "unmodelled_response", None)
     if extra is not None:  # and a Maneuver their dynamic share (docs/theory.md 12.8)
+        torque = torque + extra("torque", t.ravel())
         tip = tip + extra("tip_deflection", t.ravel())
         moment = moment + extra("root_moment", t.ravel())
+    np.testing.assert_allclose(plan.torque(t).ravel(), torque, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(plan.tip_deflection(t).ravel(), tip, atol=1e-15)
     np.testing.assert_allclose(plan.root_moment(t).ravel(), moment, atol=1e-12)
     assert plan.torque(t).shape == t.shape

@@ -238,6 +238,10 @@ def test_modal_data_models_and_bad_quantity():
     assert math.isnan(man.truncation_bound("root_moment"))
     _, plan = _slew(lab_arm(), 2)
     with pytest.raises(ValueError, match="quantity"):
+        plan.unmodelled_response("shear", T)
+    no_hub = HubBeam(dataclasses.replace(lab_arm(), hub_inertia=None), 2)
+    _, plan = _slew(no_hub.beam, 2)
+    with pytest.raises(ValueError, match="hub inertia"):
         plan.unmodelled_response("torque", T)
 
 
@@ -265,3 +269,43 @@ def test_root_stress():
     assert np.allclose(m.root_stress(x, v, section_modulus=z), m.root_moment(x, v) / z)
     with pytest.raises(ValueError, match="section_modulus"):
         m.root_stress(x, v, section_modulus=-1.0)
+
+
+# -- the torque: the dynamic share of the modes above N ----------------------------------
+
+
+@pytest.mark.parametrize(
+    ("arm", "family"),
+    [
+        (lab_arm(), None),
+        (lab_arm(), "optimal"),
+        (dataclasses.replace(lab_arm(), damping=0.3), "optimal"),
+        (dataclasses.replace(lab_arm(), tip_mass=0.2, tip_inertia=1e-4), "optimal"),
+    ],
+    ids=["paper", "optimal", "damped", "tip-body"],
+)
+def test_torque_is_the_many_mode_arms_torque(arm, family):
+    """The torque of a 1-mode plan against ``HubBeam.torque`` of a 150-mode arm simulated
+    under the same control, during the slew and after it. The N-mode torque alone missed
+    by 1.6e-3 (paper) to 8.6e-2 (optimal, tip body) of the peak: the modes above N ring
+    where ``v`` jumps, and the hub torque feels ``-rho b_j q_j''`` from each."""
+    from hubbeam import Optimal
+
+    model = HubBeam(arm, 1)
+    man = steer(
+        model,
+        np.zeros(model.n_states),
+        model.state(math.pi / 2),
+        0.0,
+        2.0,
+        trajectory=None if family is None else Optimal(objective="torque"),
+    )
+    many = HubBeam(arm, 150)
+    t = np.linspace(0.0, 2.3, 23001)
+    sim = simulate(
+        many, man.control, np.zeros(many.n_states), (0.0, 2.3), times=t, breakpoints=[2.0]
+    )
+    reference = many.torque(man.control(t), sim.x)
+    peak = float(np.max(np.abs(reference)))
+    assert np.max(np.abs(man.torque(t) - reference)) <= 3e-6 * peak
+    assert man.peak_torque == pytest.approx(peak, rel=3e-6)

@@ -261,8 +261,9 @@ def test_physical_outputs_along_the_plan():
     m = rest_to_rest(model, 0.5, 2.0)
     t = np.linspace(0.0, 2.0, 201)
     x = m.state(t)
-    np.testing.assert_allclose(m.torque(t), model.torque(m.control(t), x))
     v = m.control(t)  # the mode-acceleration corrected outputs and the dynamic share
+    torque = model.torque(v, x) + m.unmodelled_response("torque", t)
+    np.testing.assert_allclose(m.torque(t), torque)
     tip = model.tip_deflection(x, v) + m.unmodelled_response("tip_deflection", t)
     np.testing.assert_allclose(m.tip_deflection(t), tip)
     np.testing.assert_allclose(
@@ -730,7 +731,7 @@ def test_physical_outputs_in_chunks_match_one_call(monkeypatch):
     m = steer(model, _vibrating(model), model.state(1.0), 0.0, 2.0)
     t = np.linspace(-0.1, 2.1, 3 * 101).reshape(3, 101)
     whole = {q: plan_module.physical(m, q, t) for q in ("torque", "tip_deflection", "root_moment")}
-    for q in ("tip_deflection", "root_moment"):  # and the dynamic share (theory.md 12.8)
+    for q in whole:  # and the dynamic share (theory.md 12.8)
         whole[q] = whole[q] + m.unmodelled_response(q, t)
     monkeypatch.setattr(steer_module, "_OUTPUT_CHUNK", 37)
     for q, ref in whole.items():

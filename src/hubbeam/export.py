@@ -204,8 +204,11 @@ def sample(
             parts["v"].append(np.asarray(plan.control(nodes)) @ w / 2.0)
             parts["torque"].append(np.asarray(plan.torque(nodes)) @ w / 2.0)
         else:
+            torque = np.asarray(model.torque(vt, x), dtype=float)
+            if callable(getattr(plan, "unmodelled_response", None)):
+                torque = torque + plan.unmodelled_response("torque", tt)
             parts["v"].append(vt)
-            parts["torque"].append(np.asarray(model.torque(vt, x), dtype=float))
+            parts["torque"].append(torque)
     cols = {k: np.concatenate(v) if v else None for k, v in parts.items()}
     if progress is not None:
         progress(1.0, "sampled")

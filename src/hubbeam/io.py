@@ -564,13 +564,15 @@ def sample_maneuver(maneuver: Any, n: int | None = None) -> Samples:
     theta, rate, q, qdot = model.physical(x)
     tip = np.asarray(model.tip_deflection(x, v), dtype=float)
     moment = np.asarray(model.root_moment(x, v), dtype=float)
+    torque = np.asarray(model.torque(v, x), dtype=float)
     if callable(getattr(maneuver, "unmodelled_response", None)):  # docs/theory.md 12.8
         tip = tip + maneuver.unmodelled_response("tip_deflection", t)
         moment = moment + maneuver.unmodelled_response("root_moment", t)
+        torque = torque + maneuver.unmodelled_response("torque", t)
     return Samples(
         t=t,
         v=v,
-        torque=np.asarray(model.torque(v, x), dtype=float),
+        torque=torque,
         theta=theta,
         theta_dot=rate,
         tip_deflection=tip,

@@ -230,7 +230,14 @@ class Maneuver(PhysicalOutputs):
     __call__ = control
 
     def torque(self, t: object) -> np.ndarray:
-        """Hub torque [N m] along the plan (needs the hub inertia); in chunks of time."""
+        """Hub torque [N m] along the plan (needs the hub inertia); in chunks of time.
+
+        The modes of the model (``HubBeam.torque(v, x)``, whose rigid inertia holds the
+        quasi-static share of the modes above ``N``) and the dynamic share of those modes
+        (:meth:`unmodelled_response`, docs/theory.md section 12.8): a plan whose ``v`` jumps
+        at its ends (an optimal, near bang-bang plan) makes them ring, which the torque
+        feels (``-rho b_j q_j''`` from mode ``j``).
+        """
         return _in_chunks(self, "torque", t)
 
     def tip_deflection(self, t: object) -> np.ndarray:
@@ -274,9 +281,10 @@ class Maneuver(PhysicalOutputs):
     def unmodelled_response(self, quantity: str, t: object) -> np.ndarray:
         """What the modes above ``N`` add to ``quantity`` beyond their quasi-static share.
 
-        ``quantity``: ``"root_moment"`` [N m] or ``"tip_deflection"`` [m]; ``t`` of any
-        shape. :meth:`root_moment` and :meth:`tip_deflection` include it; so do the
-        exported samples (:mod:`hubbeam.export`). Zeros for a model from modal data.
+        ``quantity``: ``"root_moment"`` [N m], ``"tip_deflection"`` [m] or ``"torque"``
+        [N m]; ``t`` of any shape. :meth:`root_moment`, :meth:`tip_deflection` and
+        :meth:`torque` include it; so do the exported samples (:mod:`hubbeam.export`).
+        Zeros for a model from modal data.
         """
         from .unmodelled import _quantity
 
@@ -422,7 +430,7 @@ def _in_chunks(plan, quantity: str, t: object) -> np.ndarray:
 
     tt = val.finite_times("t", t)
     flat = tt.ravel()
-    extra = quantity in ("root_moment", "tip_deflection") and plan.unmodelled is not None
+    extra = plan.unmodelled is not None  # torque, tip deflection and root moment alike
     out = np.empty(flat.size)
     for a in range(0, flat.size, _OUTPUT_CHUNK):
         part = flat[a : a + _OUTPUT_CHUNK]

@@ -1,4 +1,5 @@
-"""The dynamic share of the unmodelled modes in the root moment and the tip deflection.
+"""The dynamic share of the unmodelled modes in the root moment, the tip deflection and the
+hub torque.
 
 ``HubBeam.root_moment(x, v)`` and ``HubBeam.tip_deflection(x, v)`` add the quasi-static
 share of the modes above ``N`` (the mode-acceleration method, docs/theory.md section 12.6).
@@ -19,7 +20,10 @@ unmodelled modes ringing, and no quasi-static term holds that. This module adds 
 - for the modes this series does not reach (a plan that varies as fast as they ring, such
   as a near bang-bang optimal plan), their exact response to ``v`` (:func:`exact_block`).
 
-Each is weighted by ``g_j = EI u_j''(0)`` (root moment) or ``u_j(l)`` (tip deflection). The
+Each is weighted by ``g_j = EI u_j''(0)`` (root moment) or ``u_j(l)`` (tip deflection); the
+torque weighs ``q_j`` by ``rho b_j omega_j^2`` and ``q_j'`` by ``2 rho zeta_j omega_j b_j``
+(mode ``j`` adds ``-rho b_j q_j''`` to it, whose quasi-static share the model's rigid inertia
+already holds: docs/theory.md section 12.8, "The hub torque"). The
 number of modes ``M`` is chosen per plan from the size of the jumps, so that the modes left
 out contribute less than ``RTOL`` of the output's static scale; :meth:`UnmodelledShare.bound`
 states what is left.
@@ -50,8 +54,8 @@ __all__ = [
     "unmodelled_share",
 ]
 
-#: Quantities this module corrects.
-QUANTITIES = ("root_moment", "tip_deflection")
+#: Quantities this module corrects (the torque where the model has a hub inertia).
+QUANTITIES = ("root_moment", "tip_deflection", "torque")
 #: Modal data used at most (float64-stable far beyond: beam.py).
 MAX_MODES = 2000
 #: Derivatives of ``v`` whose jumps enter the transients (``v, v', ..., v^(5)``).
@@ -127,7 +131,7 @@ class UnmodelledShare:
 
     def transient(self, quantity: str, t: object) -> np.ndarray:
         """The free vibration the jumps set off, at times of any shape [N m or m]."""
-        q = _quantity(quantity)
+        q = _held(self, quantity)
         tt = val.finite_times("t", t)
         flat = tt.ravel()
         out = np.zeros(flat.size)
@@ -172,12 +176,12 @@ class UnmodelledShare:
         ``S <= SMOOTH_ORDERS``, at the times ``t``), the smooth part ``sum_i k_i v^(i)``."""
         out = self.transient(quantity, t)
         if self.block is not None:
-            out = out + self.block(_quantity(quantity), t).reshape(out.shape)
+            out = out + self.block(_held(self, quantity), t).reshape(out.shape)
         if derivatives is None or np.size(derivatives) == 0:
             return out
         d = np.asarray(derivatives, dtype=float).reshape(-1, out.size)
         flat = out.ravel()
-        for k, row in zip(self.smooth[_quantity(quantity)], d, strict=False):
+        for k, row in zip(self.smooth[_held(self, quantity)], d, strict=False):
             if k != 0.0:
                 flat += k * row
         return flat.reshape(out.shape)
@@ -191,13 +195,23 @@ class UnmodelledShare:
         evaluated, bounded with the plan's derivative bounds given to
         :func:`unmodelled_share` (docs/theory.md section 12.8).
         """
-        return float(self.left[_quantity(quantity)])
+        return float(self.left[_held(self, quantity)])
 
 
 def _quantity(quantity: str) -> str:
     if quantity not in QUANTITIES:
-        raise ValueError(f"quantity must be 'root_moment' or 'tip_deflection', got {quantity!r}")
+        raise ValueError(
+            f"quantity must be 'root_moment', 'tip_deflection' or 'torque', got {quantity!r}"
+        )
     return quantity
+
+
+def _held(share, quantity: str) -> str:
+    """``quantity``, checked, and held by ``share`` (the torque needs the hub inertia)."""
+    q = _quantity(quantity)
+    if q not in share._cos:
+        raise ValueError("the torque needs the hub inertia J0: give Beam(..., hub_inertia=J0)")
+    return q
 
 
 def _extra_modes(model, total: int):
@@ -277,14 +291,8 @@ def unmodelled_share(
     top = max(JUMP_ORDERS + 1, SMOOTH_ORDERS + 2)
     e = _series_coefficients(zeta, top)
     wd = w * np.sqrt(1.0 - zeta * zeta)
-    gains = {
-        "root_moment": model.beam.EI * big.root_curvature[sl],
-        "tip_deflection": big.tip[sl],
-    }
-    statics = {
-        "root_moment": abs(model.beam.EI * model.beam.root_moment_static),
-        "tip_deflection": abs(model.beam.tip_deflection_static),
-    }
+    gains = _gains(model, big, n, total)
+    statics = _statics(model)
     steps = np.zeros((len(jumps), JUMP_ORDERS))
     for k, jump in enumerate(jumps):
         s = np.asarray(jump.steps, dtype=float)[:JUMP_ORDERS]
@@ -299,14 +307,24 @@ def unmodelled_share(
             dq1 += np.outer(steps[:, i], bj * e[i - 1] * inv ** (i + 1))
     a_cos = -dq
     a_sin = -(dq1 + zeta * w * dq) / wd
+    # an output sum_j g_j q_j + gd_j q_j': the transients' rates from the same amplitudes
+    alpha = zeta * w
+    amplitudes = {
+        q: (
+            g * a_cos + gd * (wd * a_sin - alpha * a_cos),
+            g * a_sin - gd * (wd * a_cos + alpha * a_sin),
+        )
+        for q, (g, gd) in gains.items()
+    }
     peaks = np.zeros(4)
     given = np.abs(np.asarray(derivative_peaks, dtype=float))[:4]
     peaks[: given.size] = given
     scale_v = abs(float(v_peak))
     keep = split = 0
     envelopes = {}
-    for q, g in gains.items():
-        env = np.sum(np.abs(a_cos) + np.abs(a_sin), axis=0) * np.abs(g)  # per mode
+    for q in gains:
+        ac, asn = amplitudes[q]
+        env = np.sum(np.abs(ac) + np.abs(asn), axis=0)  # per mode
         tail = np.concatenate([np.cumsum(env[::-1])[::-1], [0.0]])  # tail[i] = sum_{m>=i}
         tol = rtol * statics[q] * scale_v
         need = int(np.argmax(tail <= tol))  # the first count whose rest is within tol
@@ -315,9 +333,13 @@ def unmodelled_share(
         envelopes[q] = (env, tail)
     cos_amp, sin_amp, smooth, left = {}, {}, {}, {}
     s1, s2 = SMOOTH_ORDERS + 1, SMOOTH_ORDERS + 2
-    for q, g in gains.items():
-        gb = g * bj
-        ks = [float(np.sum(gb * e[i] * inv ** (i + 2))) for i in range(1, SMOOTH_ORDERS + 1)]
+    for q, (g, gd) in gains.items():
+        gb, gdb = g * bj, gd * bj
+        # Q_j = b_j sum_i e_i v^(i) / w^(i+2) beyond its quasi-static term, and Q_j'
+        ks = [
+            float(np.sum(gb * e[i] * inv ** (i + 2) + gdb * e[i - 1] * inv ** (i + 1)))
+            for i in range(1, SMOOTH_ORDERS + 1)
+        ]
         dropped = 0.0
         if smooth_peaks is not None:  # orders too small to matter are left out (and counted)
             for i, peak in enumerate(smooth_peaks[:SMOOTH_ORDERS]):
@@ -325,9 +347,10 @@ def unmodelled_share(
                     dropped += abs(ks[i]) * peak
                     ks[i] = 0.0
         smooth[q] = tuple(ks)
-        cos_amp[q] = a_cos[:, :keep] * g[:keep]
-        sin_amp[q] = a_sin[:, :keep] * g[:keep]
+        cos_amp[q] = amplitudes[q][0][:, :keep]
+        sin_amp[q] = amplitudes[q][1][:, :keep]
         env, tail = envelopes[q]
+        gb = (np.abs(g) + np.abs(gd) * w) * np.abs(bj)  # the rate term's size, for the bounds
         rest = float(tail[keep])
         # modes beyond max_modes: the envelope falls at least like j^-3 (a j^-2 tail)
         if env.size:
@@ -443,8 +466,8 @@ def series_share(model, series, v_peak: float | None = None, *, rtol: float = RT
     gains = _gains(model, big, n, total)
     scales = _scales(model, v_peak)
     reach = 0
-    for q, g in gains.items():
-        est = np.abs(g * bj) * terms
+    for q, (g, gd) in gains.items():
+        est = (np.abs(g) + np.abs(gd) * w) * np.abs(bj) * terms
         tail = np.concatenate([np.cumsum(est[::-1])[::-1], [0.0]])
         reach = max(reach, int(np.argmax(tail <= 0.1 * rtol * scales[q])))
     span = t1 - t0
@@ -468,7 +491,7 @@ def series_share(model, series, v_peak: float | None = None, *, rtol: float = RT
             w[:reach],
             bj[:reach],
             zeta[:reach],
-            {q: g[:reach] for q, g in gains.items()},
+            {q: (g[:reach], gd[:reach]) for q, (g, gd) in gains.items()},
             rate,
         )
     start = n + reach
@@ -488,27 +511,49 @@ def series_share(model, series, v_peak: float | None = None, *, rtol: float = RT
         start=start,
         block=block,
     )
-    orders = max(
-        (i + 1 for q in QUANTITIES for i, k in enumerate(share.smooth[q]) if k), default=0
-    )
+    orders = max((i + 1 for ks in share.smooth.values() for i, k in enumerate(ks) if k), default=0)
     smooth = ModalSeriesColumns(series_derivatives(series, orders) if orders else None, orders)
     return share, smooth
 
 
 def _gains(model, big, n: int, total: int) -> dict:
+    """``quantity -> (g, gd)``: each output is ``sum_j g_j q_j + gd_j q_j'`` over the modes
+    ``n < j <= total``, beyond its quasi-static share ``sum_j g_j b_j v / omega_j^2``.
+
+    The root moment and the tip deflection weigh ``q_j`` alone. Mode ``j`` adds
+    ``rho b_j (omega_j^2 q_j + 2 zeta_j omega_j q_j' - b_j v) = -rho b_j q_j''`` to the hub
+    torque (:meth:`hubbeam.HubBeam.torque` with every mode): ``g_j = rho b_j omega_j^2``,
+    ``gd_j = 2 rho zeta_j omega_j b_j``, whose quasi-static share ``rho b_j^2 v`` is the
+    term the model's rigid inertia already holds (docs/theory.md section 12.8).
+    """
     sl = slice(n, total)
-    return {
-        "root_moment": model.beam.EI * big.root_curvature[sl],
-        "tip_deflection": big.tip[sl],
+    none = np.zeros(total - n)
+    out = {
+        "root_moment": (model.beam.EI * big.root_curvature[sl], none),
+        "tip_deflection": (big.tip[sl], none),
     }
+    if model.rigid_inertia is not None:
+        w, b = big.frequencies[sl], big.coupling[sl]
+        zeta = _extra_damping(model, total)[sl]
+        out["torque"] = (model.rho * b * w**2, 2.0 * model.rho * zeta * w * b)
+    return out
+
+
+def _statics(model) -> dict:
+    """The static coefficient ``S`` of each output (its scale is ``|S| max|v|``): the
+    beam's static responses, and for the torque the arm's whole inertia."""
+    out = {
+        "root_moment": abs(model.beam.EI * model.beam.root_moment_static),
+        "tip_deflection": abs(model.beam.tip_deflection_static),
+    }
+    if model.rigid_inertia is not None:
+        out["torque"] = abs(float(model.beam.total_inertia))
+    return out
 
 
 def _scales(model, v_peak: float) -> dict:
     """The static scale of each output, ``|S| max|v|``."""
-    return {
-        "root_moment": abs(model.beam.EI * model.beam.root_moment_static) * abs(v_peak),
-        "tip_deflection": abs(model.beam.tip_deflection_static) * abs(v_peak),
-    }
+    return {q: s * abs(v_peak) for q, s in _statics(model).items()}
 
 
 @dataclass(frozen=True)
@@ -568,8 +613,8 @@ class ExactBlock:
     quasi-static share, exact to the interpolation (docs/theory.md section 12.8).
 
     On ``[t0, t1]`` a piecewise Chebyshev interpolant (``panels`` panels, 24 Lobatto nodes
-    each) of ``sum_j g_j (q_j - b_j v / omega_j^2)``; after ``t1`` the free vibration of
-    those modes from their state at ``t1``.
+    each) of ``sum_j g_j (q_j - b_j v / omega_j^2) + gd_j q_j'``; after ``t1`` the free
+    vibration of those modes from their state at ``t1``.
     """
 
     first: int
@@ -580,7 +625,8 @@ class ExactBlock:
     _coef: dict = field(repr=False)
     _lam: np.ndarray = field(repr=False)
     _z1: np.ndarray = field(repr=False)
-    _gain: dict = field(repr=False)
+    _gain: dict = field(repr=False)  # quantity -> weights of Im z
+    _gain_re: dict = field(repr=False)  # quantity -> weights of Re z
 
     def __call__(self, quantity: str, t: np.ndarray) -> np.ndarray:
         flat = np.asarray(t, dtype=float).ravel()
@@ -602,23 +648,24 @@ class ExactBlock:
                 b1, b2 = c[:, i] + x2 * b1 - b2, b1
             out[sel] = c[:, 0] + x * b1 - b2
         late = np.flatnonzero(flat > self.t1)
-        gain = self._gain[quantity]
+        gain, gain_re = self._gain[quantity], self._gain_re[quantity]
         for a in range(0, late.size, _CHUNK):
             sel = late[a : a + _CHUNK]
             z = self._z1[:, None] * np.exp(np.outer(self._lam, flat[sel] - self.t1))
-            out[sel] = gain @ z.imag
+            out[sel] = gain @ z.imag + gain_re @ z.real
         return out
 
 
 def exact_block(control, t0: float, t1: float, omega, b, zeta, gains: dict, rate: float):
     """Build the :class:`ExactBlock` of the modes given (``omega``, ``b``, ``zeta``, and the
-    output weights ``gains[quantity]``) for the control ``v = control(t)`` on ``[t0, t1]``.
+    output weights ``gains[quantity]``: ``g`` on ``q``, or ``(g, gd)`` on ``q`` and ``q'``)
+    for the control ``v = control(t)`` on ``[t0, t1]``.
 
     Each mode in first-order form: ``z = q' - conj(lambda) q``, ``z' = lambda z + b v``,
-    ``q = Im z / Im lambda``, from rest at ``t0``. On a panel ``[a, a + h]``,
-    ``z(a + s) = e^{lambda s} (z(a) + b int_0^s e^{-lambda r} v(a + r) dr)``; the integrand
-    is interpolated at 24 Chebyshev-Lobatto nodes and integrated spectrally, with
-    ``|lambda| h`` and ``rate h`` at most pi (``rate``: how fast ``v`` itself varies).
+    ``q = Im z / Im lambda``, ``q' = Re z + Re(lambda) q``, from rest at ``t0``. On a panel
+    ``[a, a + h]``, ``z(a + s) = e^{lambda s} (z(a) + b int_0^s e^{-lambda r} v(a + r) dr)``;
+    the integrand is interpolated at 24 Chebyshev-Lobatto nodes and integrated spectrally,
+    with ``|lambda| h`` and ``rate h`` at most pi (``rate``: how fast ``v`` itself varies).
     """
     w = np.asarray(omega, dtype=float)
     z_ = np.asarray(zeta, dtype=float)
@@ -631,9 +678,11 @@ def exact_block(control, t0: float, t1: float, omega, b, zeta, gains: dict, rate
     decay = np.exp(-np.outer(lam, s))  # (K, n): e^{-lambda s}
     grow = np.exp(np.outer(lam, s))
     step = np.exp(lam * h)
-    qs = {q: np.empty((panels, _NODES)) for q in gains}
-    static = {q: np.sum(g * b / w**2) for q, g in gains.items()}
-    weight = {q: g / lam.imag for q, g in gains.items()}
+    pairs = {q: g if isinstance(g, tuple) else (g, np.zeros_like(g)) for q, g in gains.items()}
+    qs = {q: np.empty((panels, _NODES)) for q in pairs}
+    static = {q: np.sum(g * b / w**2) for q, (g, _) in pairs.items()}
+    weight = {q: (g + gd * lam.real) / lam.imag for q, (g, gd) in pairs.items()}
+    weight_re = {q: np.asarray(gd, dtype=float) for q, (_, gd) in pairs.items()}
     z = np.zeros(w.size, dtype=complex)
     chunk = max(1, 4096 // max(1, w.size))
     for a in range(0, panels, chunk):
@@ -649,9 +698,12 @@ def exact_block(control, t0: float, t1: float, omega, b, zeta, gains: dict, rate
             base = z[:, None] + b[:, None] * U[:, p, :]
             zn[:, p, :] = grow * base
             z = step * (z + b * U[:, p, -1])
-        for q in gains:
-            qs[q][a : a + pc] = np.einsum("k,kpi->pi", weight[q], zn.imag) - static[q] * vn
-    coef = {q: qs[q] @ inv.T for q in gains}
+        for q in pairs:
+            part = np.einsum("k,kpi->pi", weight[q], zn.imag) - static[q] * vn
+            if np.any(weight_re[q]):
+                part += np.einsum("k,kpi->pi", weight_re[q], zn.real)
+            qs[q][a : a + pc] = part
+    coef = {q: qs[q] @ inv.T for q in pairs}
     return ExactBlock(
         first=0,
         last=w.size,
@@ -662,4 +714,5 @@ def exact_block(control, t0: float, t1: float, omega, b, zeta, gains: dict, rate
         _lam=lam,
         _z1=z,
         _gain=weight,
+        _gain_re=weight_re,
     )
