@@ -110,6 +110,32 @@ def test_damping_decays_the_vibration():
     assert model.elastic_energy(damped.x_final) < 0.05 * e0  # about exp(-4 zeta omega_1)
 
 
+@pytest.mark.parametrize("zeta", [0.05, [0.01, 0.3]])
+def test_damping_override_is_the_model_built_with_it(zeta):
+    """The override replaced only the diagonal of A, not the torque's coupling
+    ``2 rho zeta_j b_j omega_j``: the step map of an undamped model with ``damping=0.05``
+    was 0.07 off that of the damped model, and a model given its own ratio changed."""
+    w, b = [10.0, 40.0], [0.5, 0.2]
+    plain = hb.HubBeam.from_modal(w, b, hub_inertia=0.1, rho=1.3)
+    damped = hb.HubBeam.from_modal(w, b, hub_inertia=0.1, rho=1.3, damping=zeta)
+    for hold in ("zoh", "linear"):
+        for got, want in zip(
+            discretize(plain, 0.01, hold, damping=zeta),
+            discretize(damped, 0.01, hold),
+            strict=True,
+        ):
+            np.testing.assert_array_equal(got, want)
+        for got, want in zip(
+            discretize(damped, 0.01, hold, damping=zeta),
+            discretize(damped, 0.01, hold),
+            strict=True,
+        ):
+            np.testing.assert_array_equal(got, want)
+    a, _ = damped.torque_matrices()
+    a_plain, _ = plain.torque_matrices(damping=zeta)
+    np.testing.assert_array_equal(a, a_plain)
+
+
 def test_bad_arguments_are_named():
     model = hb.HubBeam(hb.lab_arm(), 2)
     with pytest.raises(ValueError, match="rate"):
@@ -118,8 +144,11 @@ def test_bad_arguments_are_named():
         simulate_torque(model, [0.0], 10.0, hold="cubic")
     with pytest.raises(ValueError, match="torque"):
         simulate_torque(model, [np.nan], 10.0)
-    with pytest.raises(ValueError, match="damping"):
-        discretize(model, 0.1, damping=-1.0)
+    for bad in (-1.0, 1.0, 1.5, float("nan")):  # models refuse a ratio of 1 or more too
+        with pytest.raises(ValueError, match="damping"):
+            discretize(model, 0.1, damping=bad)
+    with pytest.raises(TypeError, match="model"):
+        discretize("m", 0.1)
 
 
 def test_damping_and_t0_are_checked():

@@ -616,8 +616,12 @@ def _torque_inertia(self: HubBeam, what: str) -> float:
     return float(jr)
 
 
-def _torque_matrices(self: HubBeam) -> tuple[np.ndarray, np.ndarray]:
+def _torque_matrices(self: HubBeam, damping: object = None) -> tuple[np.ndarray, np.ndarray]:
     """``(A_tau, B_tau)``: the model (2.1) driven by the hub torque [N m].
+
+    ``damping`` (a modal damping ratio in ``[0, 1)``, scalar or one per mode) replaces the
+    model's own, in ``A`` and in the torque's coupling alike: the matrices are then those of
+    the model built with it.
 
     ``x' = A_tau x + B_tau tau`` with ``v = (tau - k . x) / J_r``, ``k`` the coupling row of
     :meth:`HubBeam.torque` (``rho b_j omega_j`` on ``xi_j``, ``2 rho zeta_j b_j omega_j`` on
@@ -629,21 +633,39 @@ def _torque_matrices(self: HubBeam) -> tuple[np.ndarray, np.ndarray]:
     Raises
     ------
     ValueError
-        If the model has no hub inertia.
+        If the model has no hub inertia, or ``damping`` is not such ratios.
     """
     jr = _torque_inertia(self, "the torque-driven model")
     a = self.A
     bvec = self.b_vector
+    if damping is not None:
+        zeta = _damping_override(damping, self.n_modes)
+        idx = 3 + 2 * np.arange(self.n_modes)
+        a[idx, idx] = -2.0 * zeta * self.omega
+    else:
+        zeta = getattr(self, "zeta", None)
     # the torque's state part (HubBeam.torque): rho b_j omega_j (xi_j + 2 zeta_j eta_j) and
     # the viscous friction c_v theta' (the damping itself is already in A; Coulomb friction
     # is not linear and is left to the nonlinear and sampled simulations)
-    zeta = self.zeta if getattr(self, "zeta", None) is not None else np.zeros(self.n_modes)
+    zeta = np.zeros(self.n_modes) if zeta is None else zeta
     k = np.zeros(self.n_states)
     k[2::2] = self.rho * self.b * self.omega
     k[3::2] = self.rho * 2.0 * zeta * self.b * self.omega
     k[1] = getattr(self, "hub_friction", (0.0, 0.0))[0]
     a_tau = a - np.outer(bvec, k) / jr
     return a_tau, (bvec / jr)[:, None]
+
+
+def _damping_override(damping: object, n_modes: int) -> np.ndarray:
+    """``damping`` as ``n_modes`` ratios in ``[0, 1)``, or a ``ValueError`` naming it."""
+    zeta = val.real_array("damping", damping)
+    if zeta.ndim > 1 or zeta.size not in (1, n_modes):
+        raise ValueError(
+            f"damping must be a scalar or one ratio per mode ({n_modes}), got shape {zeta.shape}"
+        )
+    if not np.all(np.isfinite(zeta)) or np.any(zeta < 0) or np.any(zeta >= 1):
+        raise ValueError(f"damping must be finite ratios in [0, 1), got {damping!r}")
+    return np.broadcast_to(zeta, (n_modes,)).astype(float)
 
 
 def _free_hub_frequencies(self: HubBeam, n: int | None = None) -> np.ndarray:

@@ -67,25 +67,14 @@ def discretize(
     ``x(t + dt) = Phi x(t) + G0 u_k + G1 (u_{k+1} - u_k)`` for a torque that is ``u_k`` at
     the start of the step and (``hold="linear"``) ``u_{k+1}`` at its end; ``G1 = 0`` for a
     zero-order hold. ``damping`` (a modal damping ratio, scalar or per mode) overrides the
-    model's own.
+    model's own (:meth:`hubbeam.HubBeam.torque_matrices`).
     """
     from scipy.linalg import expm
 
     step = val.positive_float("dt", dt)
     _check_hold(hold)
-    a, b = model.torque_matrices()
-    if damping is not None:
-        zeta = val.real_array("damping", damping)
-        if zeta.ndim > 1 or zeta.size not in (1, model.n_modes):
-            raise ValueError(
-                f"damping must be a scalar or one ratio per mode ({model.n_modes}), "
-                f"got shape {zeta.shape}"
-            )
-        zeta = np.broadcast_to(zeta, model.b.shape)
-        if not np.all(np.isfinite(zeta)) or np.any(zeta < 0):
-            raise ValueError("damping must be finite and >= 0")
-        idx = 3 + 2 * np.arange(model.n_modes)
-        a[idx, idx] = -2.0 * zeta * model.omega
+    val.hub_beam(model)
+    a, b = model.torque_matrices(damping)
     n = model.n_states
     big = np.zeros((n + 2, n + 2))
     big[:n, :n] = a * step
