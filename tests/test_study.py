@@ -59,11 +59,25 @@ def test_a_good_study_loads(tmp_path):
         ('EI = {distribution="gaussian", std=1}', "dispersions.EI.distribution", "one of"),
         ('EI = {distribution="uniform", percent=10, std=1}', "dispersions.EI.std", "unknown"),
         ('offset = {distribution="fixed", value=-0.1}', "dispersions.offset", ">= 0"),
+        # accepted, then each draw (kept by rejection) waited practically forever
+        (
+            'EI = {distribution="normal", std_percent=10, truncate=1e-9}',
+            "dispersions.EI.truncate",
+            "must be at least 0.1 standard deviations",
+        ),
     ],
 )
 def test_bad_dispersions_are_named(tmp_path, extra, key, words):
     message = _error(tmp_path, BASE + "[dispersions]\n" + extra + "\n")
     assert f"{key}:" in message and words in message
+
+
+def test_truth_with_fewer_modes_than_a_plan_is_refused(tmp_path):
+    """A 2-mode truth for a 4-mode plan was accepted, and its residuals measured on a model
+    without two of the plan's own modes (4.75e-17 m)."""
+    text = BASE.replace("truth_modes = 6", "truth_modes = 2").replace("n_modes = 2", "n_modes = 4")
+    message = _error(tmp_path, text + '[dispersions]\nEI = {distribution="uniform", percent=1}\n')
+    assert "truth_modes: 2 is fewer than the 4 modes of plan" in message
 
 
 def test_missing_seed_is_named(tmp_path):

@@ -167,6 +167,11 @@ _DISPERSION_KEYS = {
 MAX_SAMPLES = 10**8
 
 
+#: Narrowest truncation of a normal, in standard deviations: draws are kept by rejection,
+#: 8% of them at this width (a narrower one would make a sample wait practically forever).
+MIN_TRUNCATE = 0.1
+
+
 class StudyError(ValueError):
     """A study file that cannot be run; the message names the file and the key."""
 
@@ -474,6 +479,14 @@ def _parse(doc: dict, p: Path) -> Study:
             merged = {**table, **point}
             specs.append(_plan(p, w, plan_name, merged))
             grid.append(dict(point))
+    short = [spec for spec in specs if truth is not None and truth < spec.n_modes]
+    if short:
+        raise _err(
+            p,
+            "truth_modes",
+            f"{truth} is fewer than the {short[0].n_modes} modes of plan {short[0].name!r}: the "
+            "truth model must hold the plan's own modes",
+        )
     return Study(
         path=p,
         name=name,
@@ -602,8 +615,14 @@ def _dispersions(p: Path, table: dict, beam) -> tuple[Dispersion, ...]:
                 std = abs(nominal_value(which)) * std / 100.0
             if "truncate" in vals:
                 truncate = vals["truncate"]
-                if not truncate > 0:
-                    raise _err(p, f"{key}.truncate", f"must be > 0, got {truncate}")
+                if not truncate >= MIN_TRUNCATE:
+                    raise _err(
+                        p,
+                        f"{key}.truncate",
+                        f"must be at least {MIN_TRUNCATE:g} standard deviations, got "
+                        f"{truncate} (draws are kept by rejection; a narrower normal is a "
+                        "fixed value: use a smaller std or distribution = 'fixed')",
+                    )
             d = Dispersion(param, kind, mean, std, truncate)
         elif kind == "uniform":
             if "low" in vals or "high" in vals:
