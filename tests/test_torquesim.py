@@ -151,6 +151,13 @@ def test_bad_arguments_are_named():
         discretize("m", 0.1)
 
 
+def test_a_run_too_large_to_keep_is_refused_before_it_starts():
+    """5e7 steps of a 60-mode model (49 GB of states) were accepted."""
+    model = hb.HubBeam(hb.lab_arm(), 60)
+    with pytest.raises(ValueError, match=r"would keep 6\.1e\+09 values .* use fewer modes"):
+        simulate_torque(model, [0.0], 1e3, extra_steps=49_999_999)
+
+
 def test_damping_and_t0_are_checked():
     model = hb.HubBeam(hb.lab_arm(), 2)
     for bad in ("x", [0.1, 0.1, 0.1], True):

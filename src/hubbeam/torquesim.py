@@ -30,6 +30,8 @@ HOLDS = ("zoh", "linear")
 
 #: Most steps :func:`simulate_torque` accepts (a guard against absurd rates or spans).
 MAX_STEPS = 50_000_000
+#: Most states it keeps (steps times state size: 2e8 float64 values are 1.6 GB).
+MAX_VALUES = 200_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,6 +138,13 @@ def simulate_torque(
     steps = u.size - 1 + extra
     if steps > MAX_STEPS:
         raise ValueError(f"{steps} steps is more than {MAX_STEPS}: lower the rate")
+    kept = (steps + 1) * model.n_states
+    if kept > MAX_VALUES:
+        raise ValueError(
+            f"{steps} steps of {model.n_states} states would keep {kept:.3g} values (more "
+            f"than {MAX_VALUES:g}, {8 * MAX_VALUES / 1e9:g} GB): lower the rate, shorten the "
+            "run or use fewer modes"
+        )
     end = start + steps / hz
     if steps > 0 and not 1.0 / hz > 1e-12 * max(abs(start), abs(end)):
         raise ValueError(
