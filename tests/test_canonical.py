@@ -351,6 +351,18 @@ def test_bad_options(kwargs, error):
         brunovsky(beam_model(2), **kwargs)
 
 
+def test_bad_model_and_frequencies_are_named():
+    """brunovsky('m', method='generic') raised AttributeError; estimate_bits([0.0]) failed
+    converting NaN to an integer."""
+    with pytest.raises(TypeError, match="A and B"):
+        brunovsky("m", method="generic")
+    for bad in ([0.0], [float("nan")], [1.0, math.inf]):
+        with pytest.raises(ValueError, match="omega"):
+            estimate_bits(bad)
+    with pytest.raises(ValueError, match="omega"):
+        estimate_bits("abc")
+
+
 def test_explicit_needs_modal_data():
     pytest.importorskip("control")
     with pytest.raises(TypeError, match="generic"):

@@ -165,6 +165,53 @@ def test_bad_input(kwargs, word):
         compare(**args)
 
 
+@pytest.mark.parametrize(
+    ("kwargs", "word"), [({"methods": None}, "methods"), ({"progress": 3}, "progress")]
+)
+def test_wrong_types_are_named(kwargs, word):
+    """methods=None and progress=3 failed inside the loop ("'NoneType' object is not
+    iterable", "'int' object is not callable")."""
+    with pytest.raises(TypeError, match=word):
+        compare(lab_arm(), 1.0, 2.0, 2, **kwargs)
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        # ran without limit: the Gramian alone takes 22 s at N = 100, 60 s at N = 200
+        (
+            ["--modes", "3000", "--truth-modes", "3000", "--methods", "gramian"],
+            "predicted to take",
+        ),
+        (["--modes", "3", "--errors", "1000"], "raise --max-seconds"),
+        (["--modes", "100"], "--truth-modes (60)"),
+    ],
+)
+def test_cli_compare_refuses_at_once_what_it_cannot_finish(
+    tmp_path, capsys, monkeypatch, argv, words
+):
+    import hubbeam.compare as module
+
+    def never(*args, **kwargs):  # a refusal comes before any method runs
+        raise AssertionError("compare ran")
+
+    monkeypatch.setattr(module, "compare", never)
+    assert compare_main([*argv, "--no-plot", "--out", str(tmp_path / "o")]) == 2
+    assert words in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_compare_checks_out_before_computing(tmp_path, capsys):
+    """``-o`` naming a file failed only after the whole comparison, with "File exists"."""
+    (tmp_path / "f1").write_text("mine")
+    argv = ["--modes", "1", "--methods", "zv", "--no-plot"]
+    assert compare_main([*argv, "--out", str(tmp_path / "f1")]) == 2
+    assert "f1 exists and is not a directory" in capsys.readouterr().err
+    assert compare_main([*argv, "--out", str(tmp_path / "f1" / "x")]) == 2
+    assert "is not a directory" in capsys.readouterr().err
+    assert (tmp_path / "f1").read_text() == "mine"
+
+
 def test_cli_compare_never_overwrites_without_force(tmp_path, capsys):
     # the file handling is what is tested: two cheap methods suffice
     args = ["--modes", "1", "--truth-modes", "4", "--errors", "1", "--time", "2", "--no-plot"]

@@ -272,3 +272,35 @@ def test_quasi_static_search_lands_within_tolerance():
     assert dense_peak(m, m.root_moment) <= limit * (1 + 1e-9)
     shorter = rest_to_rest(model, math.pi / 2, m.duration * (1 - 1e-3))
     assert shorter.peak_root_moment > limit
+
+
+def test_helpers_name_bad_arguments():
+    """on_grid, rigid_lower_bound and peaks raised ZeroDivisionError, OverflowError or a
+    KeyError, or returned 0 for a NaN angle or an unknown limit."""
+    from hubbeam.limits import on_grid, rigid_lower_bound
+
+    model = HubBeam(lab_arm(), 2)
+    for args, word in [
+        ((1.0, 0.0), "time_step"),
+        ((1.0, -0.1), "time_step"),
+        ((1.0, float("inf")), "time_step"),
+        ((float("nan"), 0.1), "duration"),
+        ((1e308, 1e-308), "time_step"),
+    ]:
+        with pytest.raises(ValueError, match=word):
+            on_grid(*args)
+    assert on_grid(1.0, 0.3) == pytest.approx(1.2)
+    for angle, limits, word in [
+        (1.0, {"torque": 0.0}, "limits\\['torque'\\]"),
+        (1.0, {"torque": -1.0}, "limits\\['torque'\\]"),
+        (float("nan"), {"torque": 1.0}, "angle"),
+        (1.0, {"torq": 1.0}, "unknown quantity 'torq'"),
+    ]:
+        with pytest.raises(ValueError, match=word):
+            rigid_lower_bound(model, angle, limits)
+    m = rest_to_rest(model, 1.0, 2.0)
+    assert set(peaks(m, "torque")) == {"torque"}
+    with pytest.raises(ValueError, match="which"):
+        peaks(m, ("t",))
+    with pytest.raises(ValueError, match="budget"):
+        fastest_slew(model, 1.0, max_torque=1.0, budget=-1.0)

@@ -108,6 +108,10 @@ def test_bad_arguments():
         sensitivity(plan, points=0, model=model)
     with pytest.raises(ValueError, match="control"):
         sensitivity(object(), model=model)
+    # unnamed ("could not convert string to float"), a TypeError, or a NaN dropped silently
+    for bad in ("abc", [1j], [float("nan")]):
+        with pytest.raises(ValueError, match="breakpoints"):
+            sensitivity(plan, model=model, breakpoints=bad)
 
 
 def test_maneuver_exposes_its_sensitivity():

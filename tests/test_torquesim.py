@@ -149,6 +149,8 @@ def test_bad_arguments_are_named():
             discretize(model, 0.1, damping=bad)
     with pytest.raises(TypeError, match="model"):
         discretize("m", 0.1)
+    with pytest.raises(ValueError, match="dt = 1e\\+300 s turns the fastest mode"):
+        discretize(model, 1e300)  # gave matrices of NaN
 
 
 def test_a_run_too_large_to_keep_is_refused_before_it_starts():

@@ -59,6 +59,7 @@ from typing import Any, Union
 import numpy as np
 from flint import arb, arb_mat, fmpq, fmpq_mat, fmpz
 
+from . import _validate as val
 from .errors import PrecisionError, UncontrollableError
 from .numerics import working_precision
 from .policy import parse_precision
@@ -219,6 +220,11 @@ class _System:
 
     @classmethod
     def from_model(cls, model: Any) -> _System:
+        if not (hasattr(model, "A") and hasattr(model, "B")):
+            raise TypeError(
+                "method='generic' needs a model with A and B (a HubBeam or a python-control "
+                f"StateSpace), got {type(model).__name__}"
+            )
         a = np.asarray(model.A, dtype=float)
         bb = np.asarray(model.B, dtype=float).reshape(-1)
         n = a.shape[0]
@@ -723,7 +729,9 @@ def estimate_bits(omega: Sequence[float]) -> int:
     (``Phi`` has condition number about 2^900 at N = 40, 2^2900 at N = 100; the estimate
     gives 1121 and 3560 bits).
     """
-    w = np.abs(np.asarray(omega, dtype=float))
+    w = np.abs(val.real_array("omega", omega)).ravel()
+    if not (np.all(np.isfinite(w)) and np.all(w > 0)):
+        raise ValueError("omega must be finite nonzero frequencies")
     n = 2 * w.size + 2
     ratio = float(w.max() / w.min()) if w.size else 1.0
     return 128 + math.ceil(1.15 * n * math.log2(1.0 + ratio))

@@ -43,6 +43,7 @@ from .io import (
     OutputExistsError,
     atomic_write_text,
     check_output_directory,
+    check_parents,
     maneuver_document,
     nonlinear_document,
     output_directory,
@@ -465,8 +466,45 @@ def add_compare_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--force", action="store_true", help="replace earlier compare_N<N>.* files in --out"
     )
+    p.add_argument(
+        "--max-seconds",
+        type=_positive,
+        default=DEFAULT_BUDGET,
+        metavar="S",
+        help="refuse at once a comparison predicted to take longer than S seconds (default "
+        f"{DEFAULT_BUDGET:g})",
+    )
     p.set_defaults(func=run_compare)
     return p
+
+
+#: Seconds of the multiprecision Gramian plan at N = 100 (measured 22 s; it grows like N^3).
+GRAMIAN_SECONDS_AT_100 = 22.0
+
+
+def _check_compare_budget(model: HubBeam, args: argparse.Namespace, methods: list) -> None:
+    """Refuse (exit 2) a comparison predicted to exceed ``--max-seconds``: each method's plan
+    (:func:`hubbeam.steer.predicted_plan_seconds`; the Gramian ``22 s (N / 100)^3``) and
+    its checks on the truth model, one simulation and the ``--errors`` sensitivity points
+    (an eighth of one each), which grow with ``M omega_M T`` (:data:`TRUTH_SECONDS_PER_CYCLE`).
+    """
+    from .steer import predicted_plan_seconds
+
+    n, duration = model.n_modes, float(args.duration)
+    w_truth = float(HubBeam(model.beam, args.truth_modes).omega[-1])
+    plan = predicted_plan_seconds(n, float(model.omega.max()), duration)
+    checks = 1 + args.errors / 8
+    truth = checks * TRUTH_SECONDS_PER_CYCLE * args.truth_modes * w_truth * duration
+    cost = len(methods) * (plan + truth)
+    if "gramian" in methods:
+        cost += GRAMIAN_SECONDS_AT_100 * (n / 100) ** 3
+    if cost > args.max_seconds:
+        raise UsageError(
+            f"comparing {len(methods)} methods with {n} modes on a {args.truth_modes}-mode truth "
+            f"({args.errors} frequency errors) is predicted to take about {cost:.0f} s, more "
+            f"than --max-seconds {args.max_seconds:g}: use fewer --modes, --truth-modes, "
+            "--errors or --methods, or raise --max-seconds"
+        )
 
 
 def run_compare(args: argparse.Namespace, progress: Any = None) -> int:
@@ -480,6 +518,19 @@ def run_compare(args: argparse.Namespace, progress: Any = None) -> int:
     beam = lab_arm() if args.beam is None else load_beam(args.beam)
     if args.errors < 1:
         raise ValueError(f"--errors must be >= 1, got {args.errors}")
+    if not 1 <= args.modes <= args.truth_modes <= _validate_max_modes():
+        raise UsageError(
+            f"need 1 <= --modes ({args.modes}) <= --truth-modes ({args.truth_modes}) <= "
+            f"{_validate_max_modes()}"
+        )
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    if args.out is not None:
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise OutputExistsError(f"{out} exists and is not a directory: choose another --out")
+        if not out.exists():
+            check_parents(out)
+    _check_compare_budget(HubBeam(beam, args.modes), args, methods)
     if args.out is not None and not getattr(args, "force", False):
         old = sorted(Path(args.out).glob(f"compare_N{args.modes}.*")) + sorted(
             Path(args.out).glob(f"compare_*_N{args.modes}.png")
@@ -496,7 +547,7 @@ def run_compare(args: argparse.Namespace, progress: Any = None) -> int:
         args.modes,
         truth_modes=args.truth_modes,
         frequency_errors=errors,
-        methods=[m.strip() for m in args.methods.split(",") if m.strip()],
+        methods=methods,
         shaping_profile=args.profile,
         progress=progress,
     )
@@ -510,6 +561,12 @@ def run_compare(args: argparse.Namespace, progress: Any = None) -> int:
         for pth in written:
             print(f"wrote {pth}")
     return 0
+
+
+def _validate_max_modes() -> int:
+    from ._validate import MAX_MODES
+
+    return MAX_MODES
 
 
 def _add_sweep(sub: Any) -> None:

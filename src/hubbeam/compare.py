@@ -673,6 +673,10 @@ def compare(
     errors = val.finite_vector("frequency_errors", frequency_errors)
     if errors.size == 0 or np.any(np.abs(errors) >= 1.0):
         raise ValueError("frequency_errors must be a non-empty list of numbers in (-1, 1)")
+    if isinstance(methods, str) or not isinstance(methods, Sequence):
+        raise TypeError(f"methods must be a sequence of names from {METHODS}, got {methods!r}")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be a callable or None, got {type(progress).__name__}")
     methods = tuple(methods)
     bad = [m for m in methods if m not in METHODS]
     if bad or not methods or len(set(methods)) != len(methods):

@@ -41,7 +41,11 @@ def peaks(
 ) -> dict[str, float]:
     """The limited quantities of a plan: peak torque, root moment and tip deflection (and,
     when asked for, ``"acceleration"``: the peak ``|v|``)."""
-    return {k: getattr(maneuver, _PEAKS[k][1]) for k in which}
+    names = (which,) if isinstance(which, str) else tuple(which)
+    unknown = [k for k in names if k not in _PEAKS]
+    if unknown:
+        raise ValueError(f"which must name quantities among {tuple(_PEAKS)}, got {unknown}")
+    return {k: getattr(maneuver, _PEAKS[k][1]) for k in names}
 
 
 def rigid_lower_bound(model: HubBeam, angle: float, limits: dict[str, float]) -> float:
@@ -66,6 +70,14 @@ def rigid_lower_bound(model: HubBeam, angle: float, limits: dict[str, float]) ->
     with the smaller ``|S|`` of the two: the root moment (``g_j = EI u_j''(0)``) and the tip
     deflection (``g_j = u_j(l)``).
     """
+    val.hub_beam(model)
+    angle = val.real_float("angle", angle)
+    if not isinstance(limits, dict):
+        raise TypeError(f"limits must be a dict of quantity -> limit, got {type(limits).__name__}")
+    for key, value in limits.items():
+        if key not in _PEAKS:
+            raise ValueError(f"limits: unknown quantity {key!r} (one of {tuple(_PEAKS)})")
+        val.positive_float(f"limits[{key!r}]", value)
     bound = 0.0
     if "acceleration" in limits:
         bound = max(bound, 2.0 * (abs(angle) / limits["acceleration"]) ** 0.5)
@@ -215,6 +227,8 @@ def fastest_slew(
     step = None if time_step is None else val.positive_float("time_step", time_step)
     if step is not None and step > t_max:
         raise ValueError(f"time_step={step:g} s is longer than max_duration={t_max:g} s")
+    if kwargs.get("budget") is not None:
+        kwargs["budget"] = val.positive_float("budget", kwargs["budget"])
     _refuse_unreachable(model, a, limits, t_max, kwargs.get("budget", DEFAULT_BUDGET))
     from .optimal import Optimal
 
@@ -231,6 +245,13 @@ def fastest_slew(
 
 def on_grid(duration: float, time_step: float) -> float:
     """``duration`` rounded up to a multiple of ``time_step`` (exact multiples kept)."""
+    duration = val.positive_float("duration", duration)
+    time_step = val.positive_float("time_step", time_step)
+    if not duration / time_step < 2.0**52:
+        raise ValueError(
+            f"time_step={time_step:g} s is too small for a duration of {duration:g} s (more "
+            "than 2^52 steps)"
+        )
     k = math.ceil(duration / time_step - 1e-9)
     return max(k, 1) * time_step
 

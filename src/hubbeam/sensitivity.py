@@ -178,7 +178,7 @@ def sensitivity(
             breakpoints = None  # e.g. a smooth shaped profile: only its third derivative jumps
     brk = None
     if breakpoints is not None:
-        bb = np.asarray(breakpoints, dtype=float).ravel()
+        bb = val.finite_times("breakpoints", breakpoints).ravel()
         bb = np.unique(bb[(bb > t0) & (bb < t1)])
         brk = bb if bb.size else None
 

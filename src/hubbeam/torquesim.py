@@ -30,6 +30,9 @@ HOLDS = ("zoh", "linear")
 
 #: Most steps :func:`simulate_torque` accepts (a guard against absurd rates or spans).
 MAX_STEPS = 50_000_000
+#: Most phase [rad] the fastest mode may turn in one step of :func:`discretize` (beyond,
+#: ``expm`` of the step meets overflow: ``dt = 1e300`` gave matrices of NaN).
+MAX_STEP_PHASE = 1e12
 #: Most states it keeps (steps times state size: 2e8 float64 values are 1.6 GB).
 MAX_VALUES = 200_000_000
 
@@ -76,6 +79,12 @@ def discretize(
     step = val.positive_float("dt", dt)
     _check_hold(hold)
     val.hub_beam(model)
+    phase = step * float(np.max(model.omega))
+    if not phase <= MAX_STEP_PHASE:
+        raise ValueError(
+            f"dt = {step:g} s turns the fastest mode by {phase:.3g} rad in one step (more than "
+            f"{MAX_STEP_PHASE:g}): its step map is not resolvable in float64; use a shorter dt"
+        )
     a, b = model.torque_matrices(damping)
     n = model.n_states
     big = np.zeros((n + 2, n + 2))
