@@ -909,3 +909,71 @@ def test_maneuver_files_with_a_repeated_key_are_refused(tmp_path):
     p.write_text(text.replace("{", '{"schema": "other", ', 1))  # the genuine value comes last
     with pytest.raises(InputFileError, match=rf"^{re.escape(str(p))}: duplicate key 'schema'"):
         read_maneuver(p)
+
+
+# -- a plan corrected for the nonlinear arm (hubbeam slew --nonlinear) ---------------------
+
+
+@pytest.fixture(scope="module")
+def nonlinear_record(tmp_path_factory):
+    from hubbeam import cli
+
+    out = tmp_path_factory.mktemp("nonlinear") / "slew"
+    assert cli.main(["slew", "--nonlinear", "--modes", "2", "--out", str(out)]) == 0
+    return out
+
+
+def test_nonlinear_record_exports(tmp_path, nonlinear_record):
+    from hubbeam import cli
+
+    argv = ["export", str(nonlinear_record / "maneuver.json"), "--rate", "200"]
+    assert cli.main([*argv, "--out", str(tmp_path / "drive.csv")]) == 0
+    assert (tmp_path / "drive.csv").stat().st_size > 0
+
+
+def test_nonlinear_record_reads_back_and_replans_to_its_own_plan(nonlinear_record):
+    """Such a record was refused ("its points are not kept in the record"), so that
+    ``hubbeam export`` could not take a file written by ``hubbeam slew``."""
+    import csv
+
+    doc = json.loads((nonlinear_record / "maneuver.json").read_text())
+    params = doc["maneuver"]["trajectory_parameters"]
+    assert doc["maneuver"]["trajectory"].startswith("nonlinear-corrected(truth=servo,")
+    rec = read_maneuver(nonlinear_record)
+    plan = rec.replan()
+    assert plan.trajectory.name == doc["maneuver"]["trajectory"]
+    np.testing.assert_array_equal(plan.trajectory.points, params["points"])
+    with (nonlinear_record / "trajectory.csv").open() as f:
+        rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
+    t = np.array([float(r["t"]) for r in rows])
+    for column in ("v", "torque"):
+        written = np.array([float(r[column]) for r in rows])
+        got = plan.control(t) if column == "v" else plan.torque(t)
+        np.testing.assert_allclose(got, written, rtol=0, atol=1e-12 * np.max(np.abs(written)))
+
+
+@pytest.mark.parametrize(
+    ("edit", "words"),
+    [
+        (lambda p: p.clear(), "trajectory_parameters.points must be a list of"),
+        (lambda p: p["points"].__setitem__(0, 0.5), "first and last 6 exactly 0 and 1"),
+        (lambda p: p["points"].pop(), "must be a list of 16 numbers"),
+        (lambda p: p.update(order=0), "order must be an integer"),
+        (lambda p: p.update(order=True), "order must be an integer"),
+        (lambda p: p["points"].__setitem__(3, "x"), "points must be numbers"),
+    ],
+)
+def test_nonlinear_record_with_bad_points_is_refused(tmp_path, nonlinear_record, edit, words):
+    doc = json.loads((nonlinear_record / "maneuver.json").read_text())
+    message = refused(
+        tampered(tmp_path, doc, lambda d: edit(d["maneuver"]["trajectory_parameters"]))
+    )
+    assert words in message, message
+
+
+def test_nonlinear_record_without_its_points_names_the_way_out(tmp_path, nonlinear_record):
+    doc = json.loads((nonlinear_record / "maneuver.json").read_text())
+    message = refused(
+        tampered(tmp_path, doc, lambda d: d["maneuver"].pop("trajectory_parameters"))
+    )
+    assert "plan it again with hubbeam slew --nonlinear" in message

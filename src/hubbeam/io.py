@@ -867,6 +867,7 @@ def maneuver_document(
             "t1": float(maneuver.t1),
             "duration": float(maneuver.t1 - maneuver.t0),
             "trajectory": _family_name(maneuver.trajectory),
+            **_family_parameters(maneuver.trajectory),
             "x0": _floats(maneuver.x0),
             "x1": _floats(maneuver.x1),
             "start": _physical_state(model, maneuver.x0),
@@ -885,6 +886,56 @@ def _family_name(family: object) -> str | None:
     return str(getattr(family, "name", type(family).__name__))
 
 
+def _family_parameters(family: object) -> dict[str, Any]:
+    """``{"trajectory_parameters": ...}`` for a family its name does not rebuild: the
+    transition points of a plan corrected for the nonlinear arm (``hubbeam slew
+    --nonlinear``), as found; empty for every other family."""
+    from .nonlinear_steer import NonlinearCorrected
+
+    if not isinstance(family, NonlinearCorrected):
+        return {}
+    return {
+        "trajectory_parameters": {"points": _floats(family.points), "order": int(family.order)}
+    }
+
+
+#: Most transition points a record's corrected plan may carry (its degree is ``4 N + 4``).
+_MAX_RECORD_POINTS = 4 * 2000 + 8
+
+
+def _corrected_family(name: str, parameters: object) -> object:
+    """The :class:`~hubbeam.nonlinear_steer.NonlinearCorrected` family a record names, from
+    its ``maneuver.trajectory_parameters`` (the points are taken as recorded: a plan exact
+    for (2.1) whatever its interior points, which the record's checksums guard)."""
+    from .nonlinear import HUBS
+    from .nonlinear_steer import NonlinearCorrected
+
+    found = re.fullmatch(r"nonlinear-corrected\(truth=(\w+),degree=(\d+)\)", name)
+    if found is None or found.group(1) not in HUBS:
+        raise ValueError(f"{name!r} is not a corrected plan's name")
+    if not isinstance(parameters, dict):
+        raise ValueError(
+            f"{name!r} is a plan corrected for the nonlinear arm; it needs "
+            "maneuver.trajectory_parameters (its transition points), which this record lacks: "
+            "plan it again with hubbeam slew --nonlinear"
+        )
+    degree = int(found.group(2))
+    points, order = parameters.get("points"), parameters.get("order")
+    if not (isinstance(points, list) and len(points) == degree + 1 <= _MAX_RECORD_POINTS):
+        raise ValueError(f"trajectory_parameters.points must be a list of {degree + 1} numbers")
+    if any(isinstance(x, bool) or not isinstance(x, int | float) for x in points):
+        raise ValueError("trajectory_parameters.points must be numbers")
+    pts = np.asarray(points, dtype=float)
+    if isinstance(order, bool) or not isinstance(order, int) or not 1 <= 2 * order <= pts.size:
+        raise ValueError(f"trajectory_parameters.order must be an integer in [1, {pts.size // 2}]")
+    if not np.all(np.isfinite(pts)) or np.any(pts[:order] != 0.0) or np.any(pts[-order:] != 1.0):
+        raise ValueError(
+            f"trajectory_parameters.points must be finite, the first and last {order} exactly "
+            "0 and 1 (what makes the plan exact)"
+        )
+    return NonlinearCorrected(points=pts, order=order, truth=found.group(1))
+
+
 #: Largest ``SmoothTransition.spread`` a record may name: its transition has degree
 #: ``ceil(spread (4N + 4)) - 1``, so a tampered ``spread=1e6`` would ask for petabytes.
 _MAX_RECORD_SPREAD = 16.0
@@ -892,7 +943,7 @@ _MAX_RECORD_SPREAD = 16.0
 _MAX_RECORD_ORDER = 8
 
 
-def _family(name: str | None) -> object:
+def _family(name: str | None, parameters: object = None) -> object:
     """The flat-output family of ``hubbeam.trajectory`` called ``name`` (None: the default).
 
     Raises
@@ -905,10 +956,7 @@ def _family(name: str | None) -> object:
     from .trajectory import FreeMotionBlend, RobustPolynomial, SmoothTransition, family_from_name
 
     if isinstance(name, str) and name.startswith("nonlinear-corrected("):
-        raise ValueError(
-            f"{name!r} is a plan corrected for the nonlinear arm; its points are not kept in "
-            "the record: plan it again with hubbeam slew --nonlinear"
-        )
+        return _corrected_family(name, parameters)
 
     if name is None:
         return None
@@ -996,7 +1044,8 @@ class ManeuverRecord:
 
         args: dict[str, Any] = {"rtol": float(self.verification["rtol"])}
         if "trajectory" not in kw:
-            args["trajectory"] = _family(self.trajectory)
+            maneuver = self.document.get("maneuver", {})
+            args["trajectory"] = _family(self.trajectory, maneuver.get("trajectory_parameters"))
         args.update(kw)
         return steer(self.model, self.x0, self.x1, self.t0, self.t1, **args)
 
@@ -1054,7 +1103,7 @@ def read_maneuver(path: str | Path) -> ManeuverRecord:
         try:
             if trajectory is None:  # every record names the family it was planned with
                 raise ValueError("must be a family name (a string), got null")
-            _family(trajectory)
+            _family(trajectory, doc["maneuver"].get("trajectory_parameters"))
         except ValueError as exc:
             raise InputFileError(f"{p}: maneuver.trajectory: {exc}") from None
         _check_consistency(p, doc, model, x0, x1, t0, t1)
