@@ -37,3 +37,20 @@ def test_payload_slew():
     ignores, includes = left
     assert ignores > 1e-5  # the plan for the bare arm leaves the loaded one vibrating
     assert includes < 1e-12  # the plan for the loaded arm does not
+
+
+def test_wie_bernstein():
+    """The documented example runs as shipped: within 1% of the bang-bang optimum T*, the
+    force within its limit and the terminal state reached (an independent simulation)."""
+    proc = run_example("wie_bernstein.py")
+    assert proc.returncode == 0, proc.stderr
+    rows = re.findall(
+        r"degree (\d+): T = ([\d.]+) s = ([\d.]+) T\*, max \|u\| = ([\d.]+), terminal error (\S+)",
+        proc.stdout,
+    )
+    assert [r[0] for r in rows] == ["40", "80"]
+    for _, duration, ratio, force, error in rows:
+        assert 1.0 <= float(ratio) <= 1.01
+        assert abs(float(duration) / 4.2179 - float(ratio)) < 1e-4
+        assert float(force) <= 1.0 + 1e-6
+        assert float(error) <= 1e-9

@@ -211,6 +211,22 @@ def test_torque_and_root_moment_limits_hold_on_the_truth():
     assert np.linalg.norm(sim_final(ARM, m, x0) - x1) <= 1e-9 * np.pi / 2
 
 
+def test_tip_deflection_limit_holds_on_the_truth():
+    """``max_tip_deflection`` checked on the simulated truth (only its bad arguments were
+    tested): the tip of the 8-mode truth under the plan, with that truth's quasi-static
+    share, stays within the limit on 20001 points, where the free plan exceeds it."""
+    truth = HubBeam(lab_arm(), 8)
+    free = rest_to_rest(ARM, np.pi / 2, 2.0, trajectory=Optimal(truth_modes=8, degree=50))
+    t, x = truth_state(ARM, truth, free)
+    tip_free = float(np.max(np.abs(truth.tip_deflection(x, free.control(t)))))
+    limit = 0.9 * tip_free
+    fam = Optimal(objective="energy", max_tip_deflection=limit, truth_modes=8, degree=50)
+    m = rest_to_rest(ARM, np.pi / 2, 2.0, trajectory=fam)
+    t, x = truth_state(ARM, truth, m)
+    assert np.max(np.abs(truth.tip_deflection(x, m.control(t)))) <= limit
+    assert m.peak_tip_deflection <= limit * (1 + 1e-6)
+
+
 def test_acceleration_limit_holds_densely():
     least = rest_to_rest(TWO, 1.0, 3.0, trajectory=Optimal(degree=40)).peak_control
     energy = rest_to_rest(TWO, 1.0, 3.0, trajectory=Optimal(objective="energy", degree=40))
