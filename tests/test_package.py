@@ -13,12 +13,18 @@ import hubbeam
 HEAVY = ("scipy.integrate", "scipy.special", "matplotlib", "flint", "cvxpy")
 
 
-def _loaded_after(code: str) -> list[str]:
-    probe = f"{code}\nimport sys\nprint(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
+def _printed(code: str) -> list[str]:
+    """The words ``code`` prints, run in a fresh interpreter."""
     out = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=120
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
     )
     return out.stdout.split()
+
+
+def _loaded_after(code: str) -> list[str]:
+    return _printed(
+        f"{code}\nimport sys\nprint(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
+    )
 
 
 def test_import_loads_none_of_the_heavy_libraries():
@@ -63,10 +69,7 @@ def test_modules_are_reachable_by_their_own_names_in_a_fresh_interpreter():
         "print(all(isinstance(getattr(hubbeam, n), types.ModuleType) for n in names))\n"
         "print(callable(hubbeam.steer), callable(hubbeam.simulate))"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
-    )
-    assert out.stdout.split() == ["True", "True", "True"]
+    assert _printed(code) == ["True", "True", "True"]
 
 
 def test_version_is_single_sourced():
