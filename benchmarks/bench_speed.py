@@ -7,6 +7,8 @@ and every claim is a ratio of minima measured in this run:
 - plans (rest-to-rest, vibrating start; verification included) against the controllability
   Gramian by Van Loan's block exponential and a solve (scipy ``expm`` then
   ``numpy.linalg.solve``, as an engineer writes it), for the same model and horizon;
+- rest-to-rest plans with ``steer(verify=False)`` against the same Van Loan Gramian and the
+  verified plan (what the verification costs, by difference);
 - ``Maneuver.control`` at 1000 points against numpy's Chebyshev evaluation
   (``chebval``) of one series of the same degree;
 - ``Maneuver.state`` at 10^5 points against numpy's ``chebval`` of the same coefficients
@@ -174,6 +176,24 @@ def synthesis_rows(ns, T: float = 1.0) -> None:
         print(f"| {n} | {t_s * 1e3:.2f} | {t_v * 1e3:.2f} | {t_s / t_v:.2f} |", flush=True)
 
 
+def unverified_rows(ns, T: float = 1.0) -> None:
+    """``steer(verify=False)``: the whole call without the simulation (what the verification
+    and everything around synthesis cost, by difference with the rows above)."""
+    print(f"\n## Rest-to-rest, steer(verify=False) (unit beam, T = {T:g} s)\n")
+    print("| N | hubbeam, verify=False [ms] | verify=True [ms] | Van Loan [ms] | ratio |")
+    print("|---|---|---|---|---|")
+    for n in ns:
+        model = HubBeam(UNIT, n)
+        x0, x1 = model.state(0.0), model.state(1.0)
+        t_q = best(lambda m=model, a=x0, b=x1: steer(m, a, b, 0.0, T, verify=False), 40)
+        t_h = best(lambda m=model, a=x0, b=x1: steer(m, a, b, 0.0, T), 40)
+        t_v = best(lambda m=model, a=x0, b=x1: van_loan(m, a, b, T), 40)
+        print(
+            f"| {n} | {t_q * 1e3:.2f} | {t_h * 1e3:.2f} | {t_v * 1e3:.2f} | {t_q / t_v:.2f} |",
+            flush=True,
+        )
+
+
 def multiprecision_row(n: int = 40, T: float = 2.0, bits: int = 896) -> None:
     print(f"\n## Multiprecision, vibrating start, N = {n}, unit beam, T = {T:g} s, arb{bits}\n")
     model = HubBeam(UNIT, n)
@@ -255,6 +275,7 @@ def main() -> None:
     rest_rows(rest_ns)
     vibrating_rows(vib_ns)
     synthesis_rows([1, 5, 10, 20, 40])
+    unverified_rows([1, 5, 10, 20])
     multiprecision_row()
     control_row()
     state_row()
