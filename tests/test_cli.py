@@ -857,5 +857,7 @@ def test_slew_nonlinear_corrects_the_plan(tmp_path, monkeypatch, capsys):
     doc = json.loads((tmp_path / "hubbeam-out/lab-arm/maneuver.json").read_text())
     assert doc["maneuver"]["trajectory"].startswith("nonlinear-corrected(truth=servo")
     assert doc["results"]["nonlinear"]["tip_vibration"] <= 1e-9
-    with pytest.raises(Exception, match="nonlinear"):
-        read_maneuver(tmp_path / "hubbeam-out/lab-arm")
+    # the record keeps the corrected points: it reads back and replans to the same plan
+    rec = read_maneuver(tmp_path / "hubbeam-out/lab-arm")
+    points = doc["maneuver"]["trajectory_parameters"]["points"]
+    np.testing.assert_array_equal(rec.replan().trajectory.points, points)

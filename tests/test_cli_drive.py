@@ -103,6 +103,19 @@ def test_export_replay_figure_matches_the_documented_bound(slew_dir, capsys):
     assert energy <= 3e-22  # docs/drive.md, 1 kHz
 
 
+def test_export_skips_a_replay_too_large_to_keep(slew_dir, capsys, monkeypatch):
+    """The replay was gated on steps alone: with 80 modes (a 100-mode replay) and 1e6 steps
+    ``simulate_torque`` refused it after the file had been written, and export failed."""
+    import hubbeam.torquesim as torquesim
+
+    monkeypatch.setattr(torquesim, "MAX_VALUES", 1000)
+    out = slew_dir / "big.csv"
+    assert call("export", str(slew_dir), "--rate", "1000", "--out", str(out)) == 0
+    printed = capsys.readouterr().out
+    assert "replay check skipped: 2001 steps of the 60-mode model" in printed
+    assert out.exists()
+
+
 def test_slew_time_step_rounds_up(tmp_path, capsys):
     out = tmp_path / "ts"
     assert (

@@ -183,7 +183,7 @@ def test_wrong_types_are_named(kwargs, word):
             ["--modes", "3000", "--truth-modes", "3000", "--methods", "gramian"],
             "predicted to take",
         ),
-        (["--modes", "3", "--errors", "1000"], "raise --max-seconds"),
+        (["--modes", "3", "--errors", "100000"], "raise --max-seconds"),
         (["--modes", "100"], "--truth-modes (60)"),
     ],
 )

@@ -70,6 +70,7 @@ def test_modules_are_reachable_by_their_own_names_in_a_fresh_interpreter():
         "print(callable(hubbeam.steer), callable(hubbeam.simulate))"
     )
     assert _printed(code) == ["True", "True", "True"]
+    assert not hasattr(hubbeam, "beam.x") and not hasattr(hubbeam, "a.b")  # raised ImportError
 
 
 def test_version_is_single_sourced():

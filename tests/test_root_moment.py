@@ -309,3 +309,28 @@ def test_torque_is_the_many_mode_arms_torque(arm, family):
     peak = float(np.max(np.abs(reference)))
     assert np.max(np.abs(man.torque(t) - reference)) <= 3e-6 * peak
     assert man.peak_torque == pytest.approx(peak, rel=3e-6)
+
+
+@pytest.mark.parametrize("offset", [0.04, 1.0])
+def test_torque_bound_covers_the_exact_torque_at_the_start(offset):
+    """At ``t0+`` the modes above N are at rest, so the many-mode torque is exactly
+    ``J0 v(t0)`` plus the modelled modes' coupling (Parseval: ``J - rho sum_j b_j^2 -> J0``).
+    The bound took the modes beyond the 2000 summed as an envelope falling like ``j^-3``;
+    the torque's falls like ``j^-2`` and the error was up to twice the bound."""
+    from hubbeam import FreeMotionBlend, MinimalTransition
+
+    beam = dataclasses.replace(lab_arm(), offset=offset)
+    for n in (1, 2):
+        m = HubBeam(beam, n)
+        x0, x1 = m.state(rate=1.0), m.state(theta=1.0)
+        p = steer(m, x0, x1, 0.0, 0.5, trajectory=FreeMotionBlend(MinimalTransition()))
+        at = np.array([0.0])
+        v0 = float(p.control(at)[0])
+        exact = beam.hub_inertia * v0 + m.rho * float((m.b * m.omega) @ x0[2::2])
+        error = abs(float(p.torque(at)[0]) - exact)
+        assert error <= p.truncation_bound("torque")
+        assert error <= 2e-4 * p.peak_torque  # what the 2000 modes summed leave
+    single = unmodelled_share(HubBeam(beam, 1), (Jump(0.0, (1.0, 0, 0, 0, 0, 0)),), 1.0)
+    model = HubBeam(beam, 1)
+    exact = beam.hub_inertia - model.rigid_inertia  # the share at 0+ of a unit jump of v
+    assert abs(float(single("torque", np.array([0.0]))[0]) - exact) <= single.bound("torque")

@@ -149,8 +149,9 @@ def __getattr__(name: str) -> Any:
         module = importlib.import_module(f".{_MODULE_ALIASES[name]}", __name__)
         globals()[name] = module
         return module
-    if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
-        return importlib.import_module(f".{name}", __name__)  # a module by its own name
+    if name.isidentifier() and not name.startswith("_"):  # a module by its own name
+        if importlib.util.find_spec(f"{__name__}.{name}") is not None:
+            return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'hubbeam' has no attribute {name!r}")
 
 

@@ -480,13 +480,19 @@ def add_compare_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 #: Seconds of the multiprecision Gramian plan at N = 100 (measured 22 s; it grows like N^3).
 GRAMIAN_SECONDS_AT_100 = 22.0
+#: Seconds per unit of ``M omega_M T`` of compare's truth checks: its slews are short, and a
+#: 200-mode truth over 2 s simulates in 1.4 s (1.5e-9), well below the long slews'
+#: :data:`TRUTH_SECONDS_PER_CYCLE`; measured runs of 54 and 111 s are predicted 1.2 and 0.6 times
+#: with this (``--truth-modes`` 120 and 200, 2 s).
+COMPARE_TRUTH_SECONDS_PER_CYCLE = 1e-8
 
 
 def _check_compare_budget(model: HubBeam, args: argparse.Namespace, methods: list) -> None:
     """Refuse (exit 2) a comparison predicted to exceed ``--max-seconds``: each method's plan
     (:func:`hubbeam.steer.predicted_plan_seconds`; the Gramian ``22 s (N / 100)^3``) and
     its checks on the truth model, one simulation and the ``--errors`` sensitivity points
-    (an eighth of one each), which grow with ``M omega_M T`` (:data:`TRUTH_SECONDS_PER_CYCLE`).
+    (an eighth of one each), which grow with ``M omega_M T``
+    (:data:`COMPARE_TRUTH_SECONDS_PER_CYCLE`).
     """
     from .steer import predicted_plan_seconds
 
@@ -494,7 +500,7 @@ def _check_compare_budget(model: HubBeam, args: argparse.Namespace, methods: lis
     w_truth = float(HubBeam(model.beam, args.truth_modes).omega[-1])
     plan = predicted_plan_seconds(n, float(model.omega.max()), duration)
     checks = 1 + args.errors / 8
-    truth = checks * TRUTH_SECONDS_PER_CYCLE * args.truth_modes * w_truth * duration
+    truth = checks * COMPARE_TRUTH_SECONDS_PER_CYCLE * args.truth_modes * w_truth * duration
     cost = len(methods) * (plan + truth)
     if "gramian" in methods:
         cost += GRAMIAN_SECONDS_AT_100 * (n / 100) ** 3
@@ -1449,8 +1455,12 @@ def _export(args: argparse.Namespace, progress: Progress) -> int:
         f"  columns               {', '.join(samples.names)}",
     ]
     if record.model.beam is not None and record.model.rigid_inertia is not None:
-        if samples.t.size <= EXPORT_REPLAY_STEPS:
-            truth = HubBeam(record.model.beam, spillover_truth_modes(record.model.n_modes))
+        from .torquesim import MAX_VALUES
+
+        truth_modes = spillover_truth_modes(record.model.n_modes)
+        kept = (samples.t.size + 1) * (2 * truth_modes + 2)  # the replay's states
+        if samples.t.size <= EXPORT_REPLAY_STEPS and kept <= MAX_VALUES:
+            truth = HubBeam(record.model.beam, truth_modes)
             label = f"replaying on the {truth.n_modes}-mode torque-driven model"
             sim = progress.run(
                 0.8,
@@ -1473,7 +1483,10 @@ def _export(args: argparse.Namespace, progress: Progress) -> int:
                 f"({truth.n_modes}-mode torque-driven model)"
             )
         else:
-            lines.append(f"  replay check skipped: more than {EXPORT_REPLAY_STEPS} steps")
+            lines.append(
+                f"  replay check skipped: {samples.t.size} steps of the {truth_modes}-mode "
+                f"model (at most {EXPORT_REPLAY_STEPS} steps and {MAX_VALUES:g} states)"
+            )
     lines.append(f"  wrote {out}")
     progress.clear()
     print("\n".join(lines))

@@ -301,7 +301,8 @@ class Maneuver(PhysicalOutputs):
         return out.reshape(tt.shape)
 
     def truncation_bound(self, quantity: str) -> float:
-        """What :meth:`root_moment` or :meth:`tip_deflection` still misses [N m or m].
+        """What :meth:`root_moment`, :meth:`tip_deflection` or :meth:`torque` still misses
+        (``quantity``: ``"root_moment"``, ``"tip_deflection"`` or ``"torque"``) [N m or m].
 
         The leading-order estimate of :meth:`hubbeam.unmodelled.UnmodelledShare.bound`:
         the transients of the modes left out and the next terms of the asymptotic series

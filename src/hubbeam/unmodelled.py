@@ -352,9 +352,16 @@ def unmodelled_share(
         env, tail = envelopes[q]
         gb = (np.abs(g) + np.abs(gd) * w) * np.abs(bj)  # the rate term's size, for the bounds
         rest = float(tail[keep])
-        # modes beyond max_modes: the envelope falls at least like j^-3 (a j^-2 tail)
+        # modes beyond max_modes: the envelope of the root moment and the tip falls at least
+        # like j^-3 (a j^-2 tail); the torque's, rho b_j^2 [v], only like j^-2: its jumps of v
+        # take the exact rest of sum_j rho b_j^2 (Parseval: J - J0), and the other orders,
+        # which fall faster, a j^-1 tail
         if env.size:
-            rest += float(env[-1]) * total / 2.0
+            rest += float(env[-1]) * total / (1.0 if q == "torque" else 2.0)
+        if q == "torque":
+            beyond = float(model.beam.total_inertia - model.beam.hub_inertia)
+            beyond -= model.rho * float(np.sum(big.coupling**2))
+            rest += max(beyond, 0.0) * float(np.sum(np.abs(steps[:, 0])))
         nxt = np.abs(gb) * (
             np.abs(e[s1]) * peaks[0] * inv ** (s1 + 2) + np.abs(e[s2]) * peaks[1] * inv ** (s2 + 2)
         )
