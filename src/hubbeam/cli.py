@@ -33,6 +33,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from . import __version__
+from . import _validate as val
 from .beam import Beam, lab_arm
 from .beamfile import BeamFileError, beam_to_toml, load_beam
 from .errors import PrecisionError
@@ -524,10 +525,10 @@ def run_compare(args: argparse.Namespace, progress: Any = None) -> int:
     beam = lab_arm() if args.beam is None else load_beam(args.beam)
     if args.errors < 1:
         raise ValueError(f"--errors must be >= 1, got {args.errors}")
-    if not 1 <= args.modes <= args.truth_modes <= _validate_max_modes():
+    if not 1 <= args.modes <= args.truth_modes <= val.MAX_MODES:
         raise UsageError(
             f"need 1 <= --modes ({args.modes}) <= --truth-modes ({args.truth_modes}) <= "
-            f"{_validate_max_modes()}"
+            f"{val.MAX_MODES}"
         )
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     if args.out is not None:
@@ -567,12 +568,6 @@ def run_compare(args: argparse.Namespace, progress: Any = None) -> int:
         for pth in written:
             print(f"wrote {pth}")
     return 0
-
-
-def _validate_max_modes() -> int:
-    from ._validate import MAX_MODES
-
-    return MAX_MODES
 
 
 def _add_sweep(sub: Any) -> None:
@@ -660,12 +655,10 @@ def _compare_methods() -> tuple[str, ...]:
 def _mode_count(text: str) -> int:
     """``--modes`` of slew and steer: at most ``MAX_MODES - 20`` (the spillover check plans
     on a truth model of ``max(60, N + 20)`` modes)."""
-    from ._validate import MAX_MODES
-
     n = _count(text)
-    if n > MAX_MODES - 20:
+    if n > val.MAX_MODES - 20:
         raise argparse.ArgumentTypeError(
-            f"must be at most {MAX_MODES - 20} (the spillover check uses N + 20 modes), "
+            f"must be at most {val.MAX_MODES - 20} (the spillover check uses N + 20 modes), "
             f"got {text!r}"
         )
     return n
@@ -852,8 +845,6 @@ def _slew(args: argparse.Namespace, progress: Progress) -> int:
 def _check_slew_numbers(model: HubBeam, angle: float, args: argparse.Namespace) -> None:
     """Refuse an ``--angle`` or ``--time`` that no plan can take, naming the option (the
     library names its own arguments: ``x1``, ``t1 - t0``)."""
-    from . import _validate as val
-
     try:
         val.data_scale(abs(angle))
     except ValueError:

@@ -1491,8 +1491,10 @@ def _diagnose(opt, maps, limits, cap, T) -> InfeasibleError:
     )
 
 
-def _check_damping(model: HubBeam, problem: Problem) -> None:
-    """The problem must carry the model's damping ratios (its maps use them)."""
+def _check_problem(model: HubBeam, problem: Problem) -> None:
+    """The problem must carry the model's damping ratios (its maps use them), and data
+    float64 can steer (before the program meets their overflow)."""
+    val.data_scale(float(max(np.max(np.abs(problem.x0)), np.max(np.abs(problem.x1)))))
     zp = np.zeros(problem.n_modes) if problem.zeta is None else np.asarray(problem.zeta, float)
     if zp.shape != model.zeta.shape or not np.array_equal(zp, model.zeta):
         raise ValueError(
@@ -1503,9 +1505,7 @@ def _check_damping(model: HubBeam, problem: Problem) -> None:
 
 def _prepare(opt: Optimal, model: HubBeam, problem: Problem) -> OptimalPlan:
     val.hub_beam(model)
-    _check_damping(model, problem)
-    # the data must be steerable in float64 before the program meets its overflow
-    val.data_scale(float(max(np.max(np.abs(problem.x0)), np.max(np.abs(problem.x1)))))
+    _check_problem(model, problem)
     truth = truth_model(model, opt.truth_modes)
     cap = _residual_cap(opt, truth)
     wanted = _limits(opt)
@@ -1565,9 +1565,7 @@ def least_scaled_peak(opt: Optimal, model: HubBeam, problem: Problem) -> float:
     limits = _limits(opt)
     if not limits:
         raise ValueError("least_scaled_peak needs at least one limit")
-    _check_damping(model, problem)
-    # the data must be steerable in float64 before the program meets its overflow
-    val.data_scale(float(max(np.max(np.abs(problem.x0)), np.max(np.abs(problem.x1)))))
+    _check_problem(model, problem)
     truth = truth_model(model, opt.truth_modes)
     maps = _build_maps(opt, model, problem)
     maps.model = None  # no exact re-evaluation of the band here: the final plan does it
